@@ -1,0 +1,287 @@
+"""Scenario configuration: every parameter of the paper's simulation table and of DESIGN.md.
+
+One frozen dataclass, validated on construction. Quantities are stored in SI units (m, s, Hz, W-derived
+dBm values are kept in dBm because the paper states them so); the field name carries the unit.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+ACCESS_SCHEMES = ("noma", "oma")
+CHANNEL_MODELS = ("3gpp", "paper")
+
+
+@dataclass(frozen=True)
+class ScenarioConfig:
+    """The UAV-NOMA scenario. Defaults are the paper's Table III and DESIGN.md.
+
+    Build it from keyword arguments (YAML ``env_kwargs`` pass straight through) or with
+    :meth:`from_mapping`, which rejects unknown keys and suggests the nearest valid name.
+    """
+
+    # --- agents and area (DESIGN §2) ---
+    n_uavs: int = 3
+    """U, number of UAVs (aerial base stations)."""
+    n_users: int = 6
+    """K, number of ground users (rescue teams)."""
+    max_users_per_uav: int = 4
+    """υ, cluster capacity; the action table has blocks for cluster sizes 0..υ (DESIGN §6)."""
+    area_size_m: float = 1000.0
+    """Side of the square service area; x, y ∈ [0, area_size_m] (m)."""
+    min_altitude_m: float = 20.0
+    """h_min (m)."""
+    max_altitude_m: float = 150.0
+    """h_max (m)."""
+    uav_init_radius_m: float = 150.0
+    """UAVs start at random xy within this distance of the CCC (m), DESIGN §2."""
+    uav_init_altitude_m: tuple[float, float] = (75.0, 95.0)
+    """Initial altitude range, uniform (m), DESIGN §2 ("near the mean allowable altitude")."""
+    uav_step_m: float = 5.0
+    """Distance of one move along one axis per time step (m); paper: UAV speed 5 m/s."""
+
+    # --- time (DESIGN §2) ---
+    duration_s: float = 180.0
+    """T, service duration (s); the episode terminates at t = T."""
+    step_s: float = 1.0
+    """Δt, one time step (s)."""
+    recluster_interval_s: float | None = 60.0
+    """T_r (s); ``None`` disables re-clustering (the "no re-clustering" variant, DESIGN §9)."""
+
+    # --- radio (DESIGN §4, §5) ---
+    carrier_frequency_hz: float = 2.0e9
+    """f_c (Hz)."""
+    bandwidth_hz: float = 15.0e3
+    """B (Hz)."""
+    noise_psd_dbm_per_hz: float = -100.0
+    """σ, AWGN power spectral density (dBm/Hz); noise power = σ + 10·log10 B (DESIGN §5)."""
+    max_tx_power_dbm: float = 29.0
+    """P_max per UAV (dBm)."""
+    qos_rate_bps: float = 150.0
+    """R_QoS (bit/s); paper: 0.15 kb/s (DESIGN §8)."""
+    access: str = "noma"
+    """Multiple access: ``"noma"`` (SIC, DESIGN §5) or ``"oma"`` (FDMA baseline)."""
+    channel: str = "3gpp"
+    """Path-loss / LoS model: ``"3gpp"`` (TR 36.777 UMi-AV) or ``"paper"`` (eq. 3 as printed), DESIGN §4."""
+    fading: bool = True
+    """Rayleigh block fading, |H|² ~ Exp(1) redrawn every step; ``False`` uses the mean channel."""
+    csi_range_db: tuple[float, float] = (-20.0, 60.0)
+    """SNR range (dB) mapped to [0, 1] in the observation's CSI entries (DESIGN §7)."""
+
+    # --- actions (DESIGN §6) ---
+    power_levels: tuple[float, ...] = (1.0, 0.5, 0.25)
+    """Total power levels ℓ as fractions of P_max."""
+    split_ratios: tuple[float, ...] = (0.25, 0.5, 0.75)
+    """Geometric split ratios ρ: user j (weakest first) gets w_j ∝ ρ^j."""
+    action_masking: bool = True
+    """Expose the real mask; ``False`` exposes an all-ones mask and penalizes invalid actions (§6)."""
+    mask_out_of_box: bool = False
+    """Also mask moves that would leave the box (default: they become hover, as in the paper)."""
+    flight_dims: int = 3
+    """3 (paper) or 2: vertical moves masked, altitude fixed at ``fixed_altitude_m``."""
+    fixed_altitude_m: float = 100.0
+    """Altitude of every UAV in the 2D variant (m)."""
+
+    # --- clustering (DESIGN §9) ---
+    equal_clusters: bool = False
+    """Equal-cluster mode (mutual-learning benchmark): υ = K/U users per UAV, exactly."""
+    cluster_uav_weight: float = 2.0
+    """K-means sample weight of a UAV position (users weigh 1)."""
+
+    # --- mobility (DESIGN §3) ---
+    max_user_speed_mps: float = 10.0
+    """V_max (m/s)."""
+    debris_max_fraction: float = 0.7
+    """Debris cost C ~ U(0, fraction·V_max); local speed V_max − C."""
+    cell_size_m: float = 10.0
+    """Raster cell of the street map (m)."""
+    street_pitch_m: float = 100.0
+    """Distance between parallel streets (m)."""
+    street_width_m: float = 20.0
+    """Street width (m)."""
+    min_destination_distance_m: float = 200.0
+    """Destinations are street cells at least this far from the CCC (m)."""
+    fixed_destinations: bool = False
+    """Draw destinations once per env instead of every episode."""
+    map_seed: int | None = None
+    """Seed of the street map and debris; ``None``: drawn from the env's first reset seed."""
+
+    # --- reward and observation (DESIGN §7, §8) ---
+    reward_scale: float = 0.01
+    """Reward = reward_scale · R(t)[kb/s] / 2^λ."""
+    observe_agent_index: bool = False
+    """Add a ``"agent"`` key (Discrete(U)) to the observation: the acting UAV (independent-DQN baseline)."""
+    observe_cluster_size: bool = False
+    """Append a one-hot of the acting UAV's cluster size (0..υ) to ``"obs"``."""
+    observe_time_to_go: bool = False
+    """Append (T − t)/T to ``"obs"``."""
+
+    # ------------------------------------------------------------------ validation
+    def __post_init__(self) -> None:
+        # Normalize tuples (YAML gives lists) so the dataclass stays hashable and frozen.
+        for name in ("uav_init_altitude_m", "csi_range_db", "power_levels", "split_ratios"):
+            value = getattr(self, name)
+            if not isinstance(value, tuple):
+                object.__setattr__(self, name, tuple(value))
+        self._validate()
+
+    def _validate(self) -> None:
+        _check_int(self, "n_uavs", 1)
+        _check_int(self, "n_users", 1)
+        _check_int(self, "max_users_per_uav", 1)
+        for name in (
+            "area_size_m",
+            "uav_step_m",
+            "duration_s",
+            "step_s",
+            "carrier_frequency_hz",
+            "bandwidth_hz",
+            "cell_size_m",
+            "street_pitch_m",
+            "street_width_m",
+        ):
+            _check_positive(self, name)
+        _check_nonnegative(self, "uav_init_radius_m")
+        _check_nonnegative(self, "max_user_speed_mps")
+        _check_nonnegative(self, "min_destination_distance_m")
+        _check_nonnegative(self, "qos_rate_bps")
+        _check_positive(self, "reward_scale")
+        _check_positive(self, "cluster_uav_weight")
+        _check_finite(self, "noise_psd_dbm_per_hz")
+        _check_finite(self, "max_tx_power_dbm")
+        if self.min_altitude_m < 0 or not math.isfinite(self.min_altitude_m):
+            _fail("min_altitude_m", self.min_altitude_m, "a finite number ≥ 0")
+        if not self.min_altitude_m < self.max_altitude_m:
+            _fail("max_altitude_m", self.max_altitude_m, f"a value > min_altitude_m ({self.min_altitude_m})")
+        if self.n_users > self.n_uavs * self.max_users_per_uav:
+            _fail(
+                "n_users",
+                self.n_users,
+                f"at most n_uavs × max_users_per_uav = {self.n_uavs * self.max_users_per_uav}",
+            )
+        if self.equal_clusters and self.n_users % self.n_uavs:
+            _fail("n_users", self.n_users, f"a multiple of n_uavs ({self.n_uavs}) when equal_clusters=True")
+        if self.access not in ACCESS_SCHEMES:
+            _fail("access", self.access, f"one of {ACCESS_SCHEMES}")
+        if self.channel not in CHANNEL_MODELS:
+            _fail("channel", self.channel, f"one of {CHANNEL_MODELS}")
+        if self.flight_dims not in (2, 3):
+            _fail("flight_dims", self.flight_dims, "2 or 3")
+        if not self.min_altitude_m <= self.fixed_altitude_m <= self.max_altitude_m:
+            _fail("fixed_altitude_m", self.fixed_altitude_m, f"in [{self.min_altitude_m}, {self.max_altitude_m}]")
+        lo, hi = _pair(self, "uav_init_altitude_m")
+        if not self.min_altitude_m <= lo <= hi <= self.max_altitude_m:
+            _fail(
+                "uav_init_altitude_m",
+                self.uav_init_altitude_m,
+                f"(lo, hi) with {self.min_altitude_m} ≤ lo ≤ hi ≤ {self.max_altitude_m}",
+            )
+        lo, hi = _pair(self, "csi_range_db")
+        if not lo < hi:
+            _fail("csi_range_db", self.csi_range_db, "(lo, hi) with lo < hi")
+        if not self.power_levels or any(not 0 < p <= 1 for p in self.power_levels):
+            _fail("power_levels", self.power_levels, "a non-empty list of fractions in (0, 1]")
+        if not self.split_ratios or any(not 0 < r <= 1 for r in self.split_ratios):
+            _fail("split_ratios", self.split_ratios, "a non-empty list of ratios in (0, 1]")
+        if not 0 <= self.debris_max_fraction < 1:
+            _fail("debris_max_fraction", self.debris_max_fraction, "a fraction in [0, 1)")
+        if self.street_width_m >= self.street_pitch_m:
+            _fail("street_width_m", self.street_width_m, f"less than street_pitch_m ({self.street_pitch_m})")
+        if self.recluster_interval_s is not None and not self.recluster_interval_s > 0:
+            _fail("recluster_interval_s", self.recluster_interval_s, "a positive number of seconds or None")
+        if self.map_seed is not None and (not isinstance(self.map_seed, int) or self.map_seed < 0):
+            _fail("map_seed", self.map_seed, "a non-negative int or None")
+        if self.uav_init_radius_m > self.area_size_m / 2:
+            _fail("uav_init_radius_m", self.uav_init_radius_m, f"at most area_size_m / 2 = {self.area_size_m / 2}")
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def field_names(cls) -> tuple[str, ...]:
+        """Names of the configurable fields."""
+        return tuple(f.name for f in dataclasses.fields(cls))
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any] | ScenarioConfig | None = None, **overrides: Any) -> ScenarioConfig:
+        """Build a config from a mapping (e.g. YAML ``env_kwargs``) plus keyword overrides.
+
+        :raises ValueError: on an unknown key (naming the nearest valid one) or an impossible value.
+        """
+        if isinstance(values, ScenarioConfig):
+            return dataclasses.replace(values, **overrides) if overrides else values
+        merged = {**(values or {}), **overrides}
+        valid = cls.field_names()
+        unknown = [k for k in merged if k not in valid]
+        if unknown:
+            hints = []
+            for key in unknown:
+                near = difflib.get_close_matches(key, valid, n=1)
+                hints.append(f"{key!r}" + (f" (did you mean {near[0]!r}?)" if near else ""))
+            raise ValueError(f"unknown config key(s) {', '.join(hints)}; valid keys: {', '.join(valid)}")
+        return cls(**merged)
+
+    # ------------------------------------------------------------------ derived quantities
+    @property
+    def n_steps(self) -> int:
+        """Number of time steps T/Δt in an episode."""
+        return round(self.duration_s / self.step_s)
+
+    @property
+    def capacity(self) -> int:
+        """Users per UAV allowed: υ, or K/U in equal-cluster mode (DESIGN §9)."""
+        return self.n_users // self.n_uavs if self.equal_clusters else self.max_users_per_uav
+
+    @property
+    def ccc_xy_m(self) -> tuple[float, float]:
+        """Disaster control centre: the centre of the area (m), DESIGN §2."""
+        return (self.area_size_m / 2, self.area_size_m / 2)
+
+    @property
+    def max_tx_power_w(self) -> float:
+        """P_max in W."""
+        return 10 ** ((self.max_tx_power_dbm - 30) / 10)
+
+    @property
+    def noise_power_w(self) -> float:
+        """Noise power N = σ + 10·log10 B, in W (DESIGN §5)."""
+        return 10 ** ((self.noise_psd_dbm_per_hz + 10 * math.log10(self.bandwidth_hz) - 30) / 10)
+
+
+# ---------------------------------------------------------------------- helpers
+def _fail(name: str, value: Any, allowed: str) -> None:
+    raise ValueError(f"{name}={value!r} is invalid: expected {allowed}")
+
+
+def _check_int(cfg: ScenarioConfig, name: str, minimum: int) -> None:
+    value = getattr(cfg, name)
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        _fail(name, value, f"an integer ≥ {minimum}")
+
+
+def _check_positive(cfg: ScenarioConfig, name: str) -> None:
+    value = getattr(cfg, name)
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) or value <= 0:
+        _fail(name, value, "a finite number > 0")
+
+
+def _check_nonnegative(cfg: ScenarioConfig, name: str) -> None:
+    value = getattr(cfg, name)
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) or value < 0:
+        _fail(name, value, "a finite number ≥ 0")
+
+
+def _check_finite(cfg: ScenarioConfig, name: str) -> None:
+    value = getattr(cfg, name)
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        _fail(name, value, "a finite number")
+
+
+def _pair(cfg: ScenarioConfig, name: str) -> tuple[float, float]:
+    value = getattr(cfg, name)
+    if len(value) != 2:
+        _fail(name, value, "a pair (lo, hi)")
+    return float(value[0]), float(value[1])

@@ -1,0 +1,324 @@
+"""UAVNoma-v0: the turn-based Gymnasium shell around the UAV-NOMA simulation (DESIGN §2, §7, §8, §10).
+
+## Description
+U UAVs serve K mobile users clustered to them (weighted K-means, §9) with NOMA (§5). One ``step`` is
+ONE UAV's decision (a 3D move and a power gear); UAV u sees the state left by UAV u−1's move. After
+the last UAV's turn the sum rate R(t) is booked, users move one Δt along their routes (§3), fading is
+redrawn, and at every T_r users are re-clustered.
+
+## Action space
+``Discrete(A)``: the concatenation over cluster sizes n = 0..υ of 7 moves × gears(n) (§6); 217 for υ = 4.
+Only the acting UAV's block is valid (``action_mask``). Without masking, an invalid index executes its
+move, keeps the previous power gear and is penalized (λ = 1).
+
+## Observation space
+``Dict``: ``"obs"`` Box(0, 1, (3U + K [+ υ+1] [+ 1],), float32), the abstracted state of eq. 22 (§7);
+``"action_mask"`` MultiBinary(A); optionally ``"agent"`` Discrete(U), the acting UAV.
+
+## Rewards
+r = reward_scale · R(t)[kb/s] / 2^λ after the acting UAV's move, λ as in §8.
+
+## Episode end
+``terminated=True`` at t = T (the service ends): T/Δt·U env steps. Never truncated by the env itself.
+
+## Version history
+v0: initial version.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from envs.uav_noma.actions import ActionTable, allowed_moves, apply_move
+from envs.uav_noma.channel import draw_fading, mean_channel_gain
+from envs.uav_noma.clustering import cluster_users
+from envs.uav_noma.config import ScenarioConfig
+from envs.uav_noma.mobility import StreetMap, draw_destinations, make_street_map, plan_routes, positions_at
+from envs.uav_noma.observation import abstract_state, serving_snr_db
+from envs.uav_noma.reward import LinkState, candidate_rates_bps, qos_penalty_exponent, rates_bps, reward
+
+_SEED_SPAN = 2**31 - 1
+
+
+class SimulatorView:
+    """Read-only handle on the simulator state, for scripted policies, figures and tests.
+
+    Every array property returns a non-writeable view; mutate the env only through ``step``/``reset``.
+    """
+
+    def __init__(self, env: UAVNomaEnv) -> None:
+        self._env = env
+
+    @staticmethod
+    def _ro(array: np.ndarray) -> np.ndarray:
+        view = array.view()
+        view.flags.writeable = False
+        return view
+
+    cfg = property(lambda self: self._env.cfg, doc="The ScenarioConfig.")
+    table = property(lambda self: self._env.table, doc="The ActionTable.")
+    street_map = property(lambda self: self._env._street_map, doc="The StreetMap (frozen).")
+    lower_m = property(lambda self: self._ro(self._env._lower_m), doc="Box lower corner (3,), m.")
+    upper_m = property(lambda self: self._ro(self._env._upper_m), doc="Box upper corner (3,), m.")
+    acting_uav = property(lambda self: self._env._turn, doc="Index of the UAV whose turn it is.")
+    t_s = property(lambda self: self._env._step_index * self._env.cfg.step_s, doc="Time t (s).")
+    uav_xyz_m = property(lambda self: self._ro(self._env._uav_xyz), doc="UAV positions (U, 3), m.")
+    user_xy_m = property(lambda self: self._ro(self._env._user_xy), doc="User positions (K, 2), m.")
+    destinations_xy_m = property(lambda self: self._ro(self._env._destinations_xy), doc="(K, 2), m.")
+    serving = property(lambda self: self._ro(self._env._serving), doc="Serving UAV per user (K,).")
+    cluster_sizes = property(lambda self: self._ro(self._env._sizes), doc="Users per UAV (U,).")
+    fading = property(lambda self: self._ro(self._env._fading), doc="|H|² (U, K).")
+    gain = property(lambda self: self._ro(self._env._gain), doc="Power gain g (U, K).")
+    mean_gain = property(lambda self: self._ro(self._env._mean_gain), doc="10^(−L/10) (U, K).")
+    level_fraction = property(lambda self: self._ro(self._env._level), doc="Power level per UAV (U,).")
+    split_ratio = property(lambda self: self._ro(self._env._ratio), doc="Split ratio per UAV (U,).")
+
+    def links(self, mean_channel: bool = False) -> LinkState:
+        """The current :class:`LinkState`; ``mean_channel`` replaces fading by 1 (the greedy reference)."""
+        env = self._env
+        fading = np.ones_like(env._fading) if mean_channel else env._fading
+        gain = env._mean_gain if mean_channel else env._gain
+        return LinkState(env._uav_xyz, env._user_xy, fading, gain, env._serving, env._level, env._ratio)
+
+    def valid_actions(self) -> np.ndarray:
+        """Indices of the acting UAV's valid actions (the true mask, also when masking is off)."""
+        return np.flatnonzero(self._env._true_mask())
+
+
+class UAVNomaEnv(gym.Env):
+    """Turn-based multi-UAV NOMA env; see the module docstring for spaces, reward and episode end.
+
+    :param config: a :class:`ScenarioConfig` or a mapping of its fields (YAML ``env_kwargs``).
+    :param render_mode: ``None`` or ``"rgb_array"``.
+    :param kwargs: config fields, merged over ``config``.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}  # noqa: RUF012
+
+    def __init__(
+        self,
+        config: ScenarioConfig | Mapping[str, Any] | None = None,
+        render_mode: str | None = None,
+        **kwargs: Any,
+    ) -> None:
+        self.cfg = ScenarioConfig.from_mapping(config, **kwargs)
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode={render_mode!r} is invalid: expected None or 'rgb_array'")
+        self.render_mode = render_mode
+        cfg = self.cfg
+        self.table = ActionTable.build(cfg.capacity, cfg.power_levels, cfg.split_ratios)
+        altitude = (cfg.fixed_altitude_m, cfg.fixed_altitude_m) if cfg.flight_dims == 2 else None
+        z_lo, z_hi = altitude or (cfg.min_altitude_m, cfg.max_altitude_m)
+        # 2D flight: a zero-height box turns up/down into hover (DESIGN §6: "2D" masks up/down).
+        self._lower_m = np.array([0.0, 0.0, z_lo])
+        self._upper_m = np.array([cfg.area_size_m, cfg.area_size_m, z_hi])
+        self._ccc = np.array(cfg.ccc_xy_m)
+
+        n_obs = 3 * cfg.n_uavs + cfg.n_users
+        n_obs += (cfg.capacity + 1) * cfg.observe_cluster_size + cfg.observe_time_to_go
+        obs_spaces: dict[str, spaces.Space] = {
+            "obs": spaces.Box(0.0, 1.0, (n_obs,), np.float32),
+            "action_mask": spaces.MultiBinary(self.table.n_actions),
+        }
+        if cfg.observe_agent_index:
+            obs_spaces["agent"] = spaces.Discrete(cfg.n_uavs)
+        self.observation_space = spaces.Dict(obs_spaces)
+        self.action_space = spaces.Discrete(self.table.n_actions)
+        self.sim = SimulatorView(self)
+        self._street_map: StreetMap | None = None
+        self._destination_cells: np.ndarray | None = None
+        self._step_index = 0
+        self._turn = 0
+
+    # ------------------------------------------------------------------ gym API
+    def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[dict, dict]:
+        super().reset(seed=seed)
+        cfg, rng = self.cfg, self.np_random
+        if self._street_map is None:  # drawn once per env (DESIGN §3)
+            map_seed = cfg.map_seed if cfg.map_seed is not None else int(rng.integers(_SEED_SPAN))
+            self._street_map = make_street_map(np.random.default_rng(map_seed), cfg)
+        if self._destination_cells is None or not cfg.fixed_destinations:
+            self._destination_cells = draw_destinations(
+                rng, self._street_map, cfg.n_users, self._ccc, cfg.min_destination_distance_m
+            )
+        self._routes = plan_routes(self._street_map, self._ccc, self._destination_cells)
+        self._destinations_xy = self._street_map.cell_center_m(self._destination_cells)
+        self._user_xy = positions_at(self._routes, 0.0)
+
+        radius = cfg.uav_init_radius_m * np.sqrt(rng.uniform(size=cfg.n_uavs))  # uniform on the disk
+        angle = rng.uniform(0.0, 2 * np.pi, size=cfg.n_uavs)
+        altitude = rng.uniform(*cfg.uav_init_altitude_m, size=cfg.n_uavs)
+        if cfg.flight_dims == 2:
+            altitude[:] = cfg.fixed_altitude_m
+        self._uav_xyz = np.column_stack(
+            [self._ccc[0] + radius * np.cos(angle), self._ccc[1] + radius * np.sin(angle), altitude]
+        )
+        # Before its first decision a UAV sends at the first (full) level with the middle split.
+        self._level = np.full(cfg.n_uavs, cfg.power_levels[0])
+        self._ratio = np.full(cfg.n_uavs, cfg.split_ratios[len(cfg.split_ratios) // 2])
+        self._step_index, self._turn = 0, 0
+        self._throughput_bit = 0.0
+        self._recluster()
+        self._new_time_step_channel()
+        return self._observation(), {"t": 0.0, "uav": 0, "cluster_sizes": self._sizes.copy()}
+
+    def step(self, action: int) -> tuple[dict, float, bool, bool, dict]:
+        cfg, table = self.cfg, self.table
+        a = int(action)
+        if not 0 <= a < table.n_actions:
+            raise ValueError(f"action={action!r} is invalid: expected an int in [0, {table.n_actions})")
+        u = self._turn
+        true_mask = self._true_mask()
+        valid = bool(true_mask[a])
+        before = self.sim.links()  # arrays are replaced below, never mutated in place
+        xyz = self._uav_xyz.copy()
+        xyz[u] = apply_move(xyz[u], table.move[a], cfg.uav_step_m, self._lower_m, self._upper_m)
+        self._uav_xyz = xyz
+        if valid and self._sizes[u] > 0:  # an invalid index keeps the previous gear (DESIGN §6)
+            self._level = self._level.copy()
+            self._ratio = self._ratio.copy()
+            self._level[u], self._ratio[u] = table.level_fraction[a], table.split_ratio[a]
+        self._update_uav_links(u)
+        rates = rates_bps(cfg, self.sim.links())
+        candidates = None
+        if valid and np.any(rates < cfg.qos_rate_bps):  # scoring is only needed when QoS fails
+            candidates = candidate_rates_bps(
+                cfg, table, before, u, np.flatnonzero(true_mask), self._lower_m, self._upper_m
+            )
+        penalty = 1 if not valid else qos_penalty_exponent(rates, cfg.qos_rate_bps, candidates)
+        sum_rate = float(rates.sum())
+        r = reward(sum_rate, penalty, cfg.reward_scale)
+
+        info = {
+            "uav": u,
+            "t": self._step_index * cfg.step_s,
+            "sum_rate_kbps": sum_rate / 1e3,
+            "user_rates_kbps": rates / 1e3,
+            "min_rate_kbps": float(rates.min()) / 1e3,
+            "qos_penalty": penalty,
+            "invalid_action": not valid,
+            "cluster_sizes": self._sizes.copy(),
+            "altitude_m": float(self._uav_xyz[u, 2]),
+            "delivered_mb": 0.0,
+        }
+        terminated = False
+        if u == cfg.n_uavs - 1:  # book R(t), then advance the world by Δt (DESIGN §2)
+            delivered = sum_rate * cfg.step_s
+            self._throughput_bit += delivered
+            info["delivered_mb"] = delivered / 1e6
+            terminated = self._advance_time()
+        else:
+            self._turn = u + 1
+        info["throughput_mb"] = self._throughput_bit / 1e6
+        return self._observation(), r, terminated, False, info
+
+    def action_masks(self) -> np.ndarray:
+        """Mask of the acting UAV's actions (sb3-contrib protocol), shape (A,), bool."""
+        return self._exposed_mask()
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode != "rgb_array":
+            return None
+        from envs.uav_noma.render import render_frame  # matplotlib only when rendering
+
+        cfg = self.cfg
+        return render_frame(
+            self._street_map,
+            self._user_xy,
+            self._uav_xyz,
+            self._serving,
+            self._destinations_xy,
+            self._step_index * cfg.step_s,
+            cfg.area_size_m,
+            cfg.max_altitude_m,
+            title=f"{cfg.access.upper()}  U={cfg.n_uavs} K={cfg.n_users}",
+        )
+
+    # ------------------------------------------------------------------ internals
+    def _advance_time(self) -> bool:
+        """Users move, fading is redrawn, re-clustering at every T_r; returns ``terminated``."""
+        cfg = self.cfg
+        self._step_index += 1
+        self._turn = 0
+        t = self._step_index * cfg.step_s
+        self._user_xy = positions_at(self._routes, t)
+        if self._step_index >= cfg.n_steps:
+            return True
+        interval = cfg.recluster_interval_s
+        if interval is not None and abs(t / interval - round(t / interval)) < 1e-9:  # t = T_r, 2·T_r, ...
+            self._recluster()
+        self._new_time_step_channel()
+        return False
+
+    def _recluster(self) -> None:
+        cfg = self.cfg
+        result = cluster_users(
+            self._user_xy,
+            self._uav_xyz[:, :2],
+            cfg.capacity,
+            cfg.cluster_uav_weight,
+            int(self.np_random.integers(_SEED_SPAN)),
+        )
+        self._serving = np.asarray(result.serving)
+        self._sizes = np.bincount(self._serving, minlength=cfg.n_uavs)
+
+    def _new_time_step_channel(self) -> None:
+        """Block fading: one |H|² draw per link per time step, shared by state, order and rate (§4)."""
+        cfg = self.cfg
+        shape = (cfg.n_uavs, cfg.n_users)
+        self._fading = draw_fading(self.np_random, shape) if cfg.fading else np.ones(shape)
+        self._mean_gain = mean_channel_gain(self._uav_xyz, self._user_xy, cfg.carrier_frequency_hz, cfg.channel)
+        self._gain = self._fading * self._mean_gain
+
+    def _update_uav_links(self, u: int) -> None:
+        """Only the acting UAV moved: recompute its row of the link arrays."""
+        cfg = self.cfg
+        row = mean_channel_gain(self._uav_xyz[u : u + 1], self._user_xy, cfg.carrier_frequency_hz, cfg.channel)
+        self._mean_gain = self._mean_gain.copy()
+        self._mean_gain[u] = row[0]
+        self._gain = self._gain.copy()
+        self._gain[u] = self._fading[u] * row[0]
+
+    def _true_mask(self) -> np.ndarray:
+        """The acting UAV's block, minus disallowed moves (out-of-box option, 2D)."""
+        cfg, u = self.cfg, self._turn
+        mask = self.table.block_masks[self._sizes[u]]
+        if cfg.mask_out_of_box or cfg.flight_dims == 2:
+            moves_ok = allowed_moves(
+                self._uav_xyz[u], cfg.uav_step_m, self._lower_m, self._upper_m, cfg.flight_dims
+            )
+            if not cfg.mask_out_of_box:  # 2D only: out-of-box xy moves still become hover
+                moves_ok = moves_ok | _horizontal_moves()
+            mask = mask & moves_ok[self.table.move]
+        return mask
+
+    def _exposed_mask(self) -> np.ndarray:
+        if self.cfg.action_masking:
+            return self._true_mask()
+        return np.ones(self.table.n_actions, dtype=bool)
+
+    def _observation(self) -> dict[str, np.ndarray]:
+        cfg, u = self.cfg, self._turn
+        snr = serving_snr_db(self._gain, self._serving, cfg.max_tx_power_w, cfg.noise_power_w)
+        state = abstract_state(u, self._uav_xyz, snr, self._serving, self._lower_m, self._upper_m, cfg.csi_range_db)
+        extras = []
+        if cfg.observe_cluster_size:
+            extras.append(np.eye(cfg.capacity + 1, dtype=np.float32)[self._sizes[u]])
+        if cfg.observe_time_to_go:
+            extras.append(np.array([1.0 - self._step_index / cfg.n_steps], dtype=np.float32))
+        if extras:
+            state = np.concatenate([state, *extras])
+        obs = {"obs": state, "action_mask": self._exposed_mask().astype(np.int8)}
+        if cfg.observe_agent_index:
+            obs["agent"] = np.int64(u)
+        return obs
+
+
+def _horizontal_moves() -> np.ndarray:
+    """Moves +x, −x, +y, −y and hover (DESIGN §2 order)."""
+    return np.array([True, True, True, True, False, False, True])

@@ -1,0 +1,309 @@
+"""NOMA downlink with SIC, the OMA (FDMA) baseline, and the per-gear power split (DESIGN §5, §6).
+
+Paper eqs. 9–16 with DESIGN's corrections: powers multiply gains (P·g, not √P·g), and the residual
+intra-cluster interference at a user is carried by the victim's own gain.
+
+Shapes: ``gain`` is (..., U, K) (linear power gain g = |H|²·10^(−L/10) of every UAV–user link), per-UAV
+quantities are (..., U), per-user quantities (..., K). ``serving`` (K,) holds the UAV index of each user;
+it is the same for the whole batch. Leading dimensions broadcast, so the candidate actions of one UAV
+are scored in one call (:func:`user_rates_bps`). Powers in W, rates in bit/s.
+
+Decoding order (paper eq. 11, DESIGN §5): ascending equivalent gain G_k = g_{u,k}/(Σ_{s≠u} P^s g_{s,k} + N)
+inside each cluster; rank 0 is the weakest user, decoded first. A user at rank j cancels every weaker
+user; the stronger users' signals remain as interference. Equal G is broken by user index: the lower
+index counts as weaker (decoded first), so the order is a strict total order and ranks inside a cluster
+of n users are exactly 0..n−1.
+
+Pairwise comparisons are made only between users of one cluster: every user is laid next to its n−1
+cluster mates in a (M, K) table (M = largest cluster − 1), built once per association and cached. This
+is the (K, K) same-cluster-mask comparison with the masked-out pairs never computed: for K = 50 users
+in clusters of ≤ 5 it compares 4·50 pairs instead of 50·50.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from envs.uav_noma.config import ACCESS_SCHEMES
+
+_INV_LN2 = 1.0 / math.log(2.0)
+
+
+# ---------------------------------------------------------------------- association (cached per serving)
+@dataclass(frozen=True, eq=False)
+class _Clusters:
+    """Index tables derived from ``serving`` once; all arrays read-only."""
+
+    serving: np.ndarray  # (K,) intp, UAV of each user
+    users: np.ndarray  # (K,) intp, arange(K)
+    sizes: np.ndarray  # (U,) intp, |C_u|
+    active: np.ndarray  # (U,) float, 1.0 where |C_u| > 0 (an empty cluster transmits 0 W)
+    members: np.ndarray  # (U, K) float one-hot, members[u, k] = v_{u,k}
+    members_t: np.ndarray  # (K, U) its transpose, contiguous (``x @ members_t`` sums per cluster)
+    others: np.ndarray  # (U, K) float, 1 − members: the links that interfere
+    size_of_user: np.ndarray  # (K,) float, |C_{u(k)}|
+    mates: np.ndarray  # (M, K) intp, the cluster mates of user k (k itself in unused slots)
+    mate_valid: np.ndarray  # (M, K) bool, slot holds a real mate
+    mate_lower: np.ndarray  # (M, K) bool, real mate with a lower index (it is decoded first on a tie)
+
+
+def _build_clusters(serving: np.ndarray, n_uavs: int) -> _Clusters:
+    n_users = serving.shape[0]
+    if n_users and (serving.min() < 0 or serving.max() >= n_uavs):
+        raise ValueError(f"serving={serving.tolist()!r} is invalid: expected UAV indices in [0, {n_uavs})")
+    users = np.arange(n_users)
+    sizes = np.bincount(serving, minlength=n_uavs)
+    members = np.zeros((n_uavs, n_users))
+    members[serving, users] = 1.0
+    # Users grouped by cluster, index order inside a cluster; position of each user in its cluster.
+    grouped = np.argsort(serving, kind="stable")
+    starts = np.concatenate(([0], np.cumsum(sizes)[:-1]))
+    position = np.empty(n_users, dtype=np.intp)
+    position[grouped] = np.arange(n_users) - starts[serving[grouped]]
+    n_mates = max(int(sizes.max(initial=1)) - 1, 0)
+    slot = np.arange(n_mates)[:, None]  # [M, 1]
+    member = slot + (slot >= position)  # [M, K] j-th member of the cluster other than k itself
+    valid = member < sizes[serving]
+    flat = np.minimum(starts[serving] + member, max(n_users - 1, 0))
+    mates = np.where(valid, grouped[flat] if n_users else flat, users)
+    arrays = {
+        "serving": serving,
+        "users": users,
+        "sizes": sizes,
+        "active": (sizes > 0).astype(float),
+        "members": members,
+        "members_t": np.ascontiguousarray(members.T),
+        "others": 1.0 - members,
+        "size_of_user": sizes[serving].astype(float),
+        "mates": mates,
+        "mate_valid": valid,
+        "mate_lower": valid & (member < position),
+    }
+    for value in arrays.values():
+        value.setflags(write=False)
+    return _Clusters(**arrays)
+
+
+@functools.lru_cache(maxsize=256)
+def _cached_clusters(serving_bytes: bytes, n_uavs: int) -> _Clusters:
+    serving = np.frombuffer(serving_bytes, dtype=np.intp).copy()
+    return _build_clusters(serving, n_uavs)
+
+
+def _clusters(serving: np.ndarray, n_uavs: int) -> _Clusters:
+    s = np.asarray(serving)
+    if s.ndim != 1 or not (s.dtype.kind in "iu" or s.size == 0):
+        raise ValueError(f"serving={serving!r} is invalid: expected a 1-D integer array (K,) of UAV indices")
+    return _cached_clusters(s.astype(np.intp, copy=False).tobytes(), n_uavs)
+
+
+def _as_gain(gain: np.ndarray, cl: _Clusters) -> np.ndarray:
+    g = np.asarray(gain, dtype=float)
+    if g.ndim < 2 or g.shape[-1] != cl.users.shape[0]:
+        raise ValueError(
+            f"gain shape {g.shape} is invalid: expected (..., U, K) with K = len(serving) = {len(cl.users)}"
+        )
+    return g
+
+
+def _check_positive(name: str, value: float) -> None:
+    if not (value > 0 and math.isfinite(value)):
+        raise ValueError(f"{name}={value!r} is invalid: expected a finite number > 0")
+
+
+# ---------------------------------------------------------------------- building blocks (no validation)
+def _own_and_interference(
+    gain: np.ndarray, uav_power_w: np.ndarray, cl: _Clusters
+) -> tuple[np.ndarray, np.ndarray]:
+    """g_{u(k),k} and Σ_{s≠u(k)} P^s g_{s,k}, both (..., K)."""
+    own = gain[..., cl.serving, cl.users]  # [..., K]
+    # Mask the serving links out before summing (exact; subtracting them from the total would cancel).
+    inter = (uav_power_w[..., None, :] @ (gain * cl.others))[..., 0, :]  # [..., K]
+    return own, inter
+
+
+def _weaker_mates(equivalent_gain: np.ndarray, cl: _Clusters) -> np.ndarray:
+    """(..., M, K) bool: mate slot j of user k is decoded before k (lower G, or equal G and lower index)."""
+    g_mate = equivalent_gain[..., cl.mates]  # [..., M, K]
+    g_user = equivalent_gain[..., None, :]  # [..., 1, K]
+    # Unused slots point at k itself: G == G there but mate_lower is False, so they never count.
+    return (g_mate < g_user) | ((g_mate == g_user) & cl.mate_lower)
+
+
+def _rank_from_weaker(weaker: np.ndarray) -> np.ndarray:
+    return weaker.sum(axis=-2, dtype=np.intp)  # [..., K] number of weaker users in the cluster
+
+
+def _split(rank: np.ndarray, uav_power_w: np.ndarray, split_ratio: np.ndarray, cl: _Clusters) -> np.ndarray:
+    """P_k = P^u·ρ_u^rank / Σ_{i∈C_u} ρ_u^rank_i, shape (..., K)."""
+    weight = np.power(split_ratio[..., cl.serving], rank)  # [..., K] ρ^j, j = rank (weakest gets most)
+    total = weight @ cl.members_t  # [..., U] Σ ρ^j over each cluster
+    # Guard: ranks from decoding_rank include 0 in every cluster, so the total is ≥ 1; tiny keeps 0/0 away.
+    scale = uav_power_w / np.maximum(total, np.finfo(float).tiny)  # [..., U]
+    return weight * scale[..., cl.serving]
+
+
+def _rates(
+    access: str,
+    own: np.ndarray,
+    inter_noise: np.ndarray,
+    user_power_w: np.ndarray,
+    weaker: np.ndarray,
+    cl: _Clusters,
+    bandwidth_hz: float,
+) -> np.ndarray:
+    """R_k = B_k·log2(1 + SINR_k) in bit/s, (..., K). ``inter_noise`` ≥ N > 0, so nothing divides by 0."""
+    if access == "noma":
+        stronger = cl.mate_valid > weaker  # [..., M, K] real mate and not weaker → not cancelled
+        intra = np.einsum("...jk,...jk->...k", stronger, user_power_w[..., cl.mates])  # Σ_{i stronger} P_i
+        sinr = user_power_w * own / (own * intra + inter_noise)  # the victim's own gain on the intra term
+        return np.log1p(sinr) * (bandwidth_hz * _INV_LN2)
+    # OMA/FDMA: B/|C_u| each, noise and interference power scale with the sub-band.
+    n = cl.size_of_user
+    sinr = n * user_power_w * own / inter_noise
+    return np.log1p(sinr) * (bandwidth_hz * _INV_LN2 / n)
+
+
+# ---------------------------------------------------------------------- public API
+def uav_total_power_w(
+    level_fraction: np.ndarray, cluster_sizes: np.ndarray, max_power_w: float
+) -> np.ndarray:
+    """Total transmit power P^u = ℓ_u·P_max of every UAV, 0 W for an empty cluster (DESIGN §6).
+
+    :param level_fraction: ℓ_u ∈ [0, 1], shape (..., U).
+    :param cluster_sizes: |C_u|, shape (U,).
+    :param max_power_w: P_max (W).
+    :return: P^u (W), shape (..., U); never exceeds P_max for ℓ ≤ 1 (constraint 18e).
+    """
+    return np.asarray(level_fraction, dtype=float) * (max_power_w * (np.asarray(cluster_sizes) > 0))
+
+
+def equivalent_gain(
+    gain: np.ndarray, serving: np.ndarray, uav_power_w: np.ndarray, noise_w: float
+) -> np.ndarray:
+    """Equivalent gain G_k = g_{u(k),k} / (Σ_{s≠u(k)} P^s·g_{s,k} + N) (paper eq. 10, with P not √P).
+
+    :param gain: g (..., U, K). :param serving: (K,) UAV index per user.
+    :param uav_power_w: P^s (..., U), W. :param noise_w: N (W), > 0.
+    :return: G (1/W), shape (..., K).
+    """
+    _check_positive("noise_w", noise_w)
+    uav_power_w = np.asarray(uav_power_w, dtype=float)
+    cl = _clusters(serving, uav_power_w.shape[-1])
+    own, inter = _own_and_interference(_as_gain(gain, cl), uav_power_w, cl)
+    return own / (inter + noise_w)
+
+
+def decoding_rank(equivalent_gain: np.ndarray, serving: np.ndarray) -> np.ndarray:
+    """SIC rank of each user in its cluster: 0 = weakest (decoded first); ties go to the lower user index.
+
+    :param equivalent_gain: G (..., K). :param serving: (K,).
+    :return: ranks (..., K) int; inside a cluster of n users they are a permutation of 0..n−1.
+    """
+    s = np.asarray(serving)
+    cl = _clusters(s, int(s.max(initial=-1)) + 1)
+    return _rank_from_weaker(_weaker_mates(np.asarray(equivalent_gain, dtype=float), cl))
+
+
+def split_power(
+    rank: np.ndarray, serving: np.ndarray, uav_power_w: np.ndarray, split_ratio: np.ndarray
+) -> np.ndarray:
+    """Geometric NOMA power split: inside C_u, P_k = P^u·ρ^j / Σ_{i<n} ρ^i with j = rank (DESIGN §6).
+
+    More power to weaker users for ρ < 1; a single user gets P^u; Σ_{k∈C_u} P_k = P^u.
+
+    :param rank: (..., K) from :func:`decoding_rank`. :param serving: (K,).
+    :param uav_power_w: P^u (..., U), W. :param split_ratio: ρ_u ∈ (0, 1], (..., U).
+    :return: user powers P_k (W), (..., K).
+    """
+    uav_power_w = np.asarray(uav_power_w, dtype=float)
+    cl = _clusters(serving, uav_power_w.shape[-1])
+    return _split(np.asarray(rank), uav_power_w, np.asarray(split_ratio, dtype=float), cl)
+
+
+def _rates_from_user_power(
+    access: str,
+    gain: np.ndarray,
+    serving: np.ndarray,
+    user_power_w: np.ndarray,
+    noise_w: float,
+    bandwidth_hz: float,
+) -> np.ndarray:
+    _check_positive("noise_w", noise_w)
+    _check_positive("bandwidth_hz", bandwidth_hz)
+    gain = np.asarray(gain, dtype=float)
+    cl = _clusters(serving, gain.shape[-2] if gain.ndim >= 2 else 0)
+    gain = _as_gain(gain, cl)
+    user_power_w = np.asarray(user_power_w, dtype=float)
+    uav_power = user_power_w @ cl.members_t  # [..., U] P^s = Σ of its users' powers (eq. 9)
+    own, inter = _own_and_interference(gain, uav_power, cl)
+    inter_noise = inter + noise_w
+    weaker = _weaker_mates(own / inter_noise, cl) if access == "noma" else None
+    return _rates(access, own, inter_noise, user_power_w, weaker, cl, bandwidth_hz)
+
+
+def noma_rates_bps(
+    gain: np.ndarray, serving: np.ndarray, user_power_w: np.ndarray, noise_w: float, bandwidth_hz: float
+) -> np.ndarray:
+    """NOMA rates with SIC in ascending-G order (DESIGN §5), given every user's power.
+
+    SINR_k = P_k g_{u,k} / (g_{u,k}·Σ_{i stronger in C_u} P_i + Σ_{s≠u} P^s g_{s,k} + N); P^s = Σ_{i∈C_s} P_i.
+
+    :param gain: g (..., U, K). :param serving: (K,). :param user_power_w: P_k (..., K), W, ≥ 0.
+    :param noise_w: N (W), > 0. :param bandwidth_hz: B (Hz).
+    :return: R_k = B·log2(1 + SINR_k), bit/s, (..., K); finite and ≥ 0; 0 for a user given 0 W.
+    """
+    return _rates_from_user_power("noma", gain, serving, user_power_w, noise_w, bandwidth_hz)
+
+
+def oma_rates_bps(
+    gain: np.ndarray, serving: np.ndarray, user_power_w: np.ndarray, noise_w: float, bandwidth_hz: float
+) -> np.ndarray:
+    """OMA (FDMA) rates: user k gets B/|C_u| and its power P_k there (DESIGN §5).
+
+    SINR_k = P_k g_{u,k} / ((Σ_{s≠u} P^s g_{s,k} + N)/|C_u|), R_k = (B/|C_u|)·log2(1 + SINR_k).
+    Arguments and return as :func:`noma_rates_bps`.
+    """
+    return _rates_from_user_power("oma", gain, serving, user_power_w, noise_w, bandwidth_hz)
+
+
+def user_rates_bps(
+    access: str,
+    gain: np.ndarray,
+    serving: np.ndarray,
+    level_fraction: np.ndarray,
+    split_ratio: np.ndarray,
+    max_power_w: float,
+    noise_w: float,
+    bandwidth_hz: float,
+) -> np.ndarray:
+    """Every user's rate for the UAVs' power gears, in one vectorized pass (the env's hot path).
+
+    P^u = ℓ_u·P_max (0 W for an empty cluster) → G (eq. 10) → SIC rank → geometric split → rates.
+    The rank that orders the split is the decoding order (both ascending G). Leading dimensions of
+    ``gain``, ``level_fraction`` and ``split_ratio`` broadcast: a batch of candidate actions of one UAV
+    is scored in the same call.
+
+    :param access: ``"noma"`` or ``"oma"``.
+    :param gain: g (..., U, K). :param serving: (K,) UAV index per user.
+    :param level_fraction: ℓ_u ∈ [0, 1], (..., U). :param split_ratio: ρ_u ∈ (0, 1], (..., U).
+    :param max_power_w: P_max (W). :param noise_w: N (W), > 0. :param bandwidth_hz: B (Hz), > 0.
+    :return: R_k (bit/s), shape broadcast(...) + (K,); finite and ≥ 0.
+    """
+    if access not in ACCESS_SCHEMES:
+        raise ValueError(f"access={access!r} is invalid: expected one of {ACCESS_SCHEMES}")
+    _check_positive("noise_w", noise_w)
+    _check_positive("bandwidth_hz", bandwidth_hz)
+    gain = np.asarray(gain, dtype=float)
+    cl = _clusters(serving, gain.shape[-2] if gain.ndim >= 2 else 0)
+    gain = _as_gain(gain, cl)
+    uav_power = np.asarray(level_fraction, dtype=float) * (max_power_w * cl.active)  # [..., U]
+    own, inter = _own_and_interference(gain, uav_power, cl)  # [..., K] each
+    inter_noise = np.add(inter, noise_w, out=inter)
+    weaker = _weaker_mates(own / inter_noise, cl)  # [..., M, K]
+    user_power = _split(_rank_from_weaker(weaker), uav_power, np.asarray(split_ratio, dtype=float), cl)
+    return _rates(access, own, inter_noise, user_power, weaker, cl, bandwidth_hz)

@@ -1,0 +1,100 @@
+"""Reward (paper eq. 26, DESIGN §8) and the vectorized scoring of one UAV's candidate actions.
+
+The QoS rule needs to know whether *some* valid action of the acting UAV would have met QoS for every
+user, and the greedy reference picks the best candidate: both score all candidates in one batched call.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from envs.uav_noma.actions import MOVES, ActionTable, apply_move
+from envs.uav_noma.channel import mean_channel_gain
+from envs.uav_noma.config import ScenarioConfig
+from envs.uav_noma.noma import user_rates_bps
+
+
+@dataclass(frozen=True)
+class LinkState:
+    """What a rate evaluation needs, frozen at one instant. Arrays are not copied.
+
+    :param uav_xyz_m: (U, 3) m. :param user_xy_m: (K, 2) m. :param fading: |H|², (U, K).
+    :param gain: g = |H|²·10^(−L/10), (U, K). :param serving: (K,) UAV index per user.
+    :param level_fraction: (U,) total power of each UAV as a fraction of P_max.
+    :param split_ratio: (U,) geometric split ratio ρ of each UAV.
+    """
+
+    uav_xyz_m: np.ndarray
+    user_xy_m: np.ndarray
+    fading: np.ndarray
+    gain: np.ndarray
+    serving: np.ndarray
+    level_fraction: np.ndarray
+    split_ratio: np.ndarray
+
+
+def rates_bps(cfg: ScenarioConfig, links: LinkState) -> np.ndarray:
+    """User rates R_k (bit/s), shape (K,), for the current positions and power gears (DESIGN §5)."""
+    return user_rates_bps(
+        cfg.access,
+        links.gain,
+        links.serving,
+        links.level_fraction,
+        links.split_ratio,
+        cfg.max_tx_power_w,
+        cfg.noise_power_w,
+        cfg.bandwidth_hz,
+    )
+
+
+def candidate_rates_bps(
+    cfg: ScenarioConfig,
+    table: ActionTable,
+    links: LinkState,
+    acting_uav: int,
+    actions: np.ndarray,
+    lower_m: np.ndarray,
+    upper_m: np.ndarray,
+) -> np.ndarray:
+    """User rates (bit/s) if UAV ``acting_uav`` had taken each of ``actions`` from ``links``' state.
+
+    Only 7 distinct positions exist, so the channel is evaluated once per move and indexed per action.
+
+    :param actions: action indices, shape (n,), all from the UAV's current block.
+    :return: shape (n, K).
+    """
+    u = acting_uav
+    moved = apply_move(
+        np.broadcast_to(links.uav_xyz_m[u], MOVES.shape), np.arange(len(MOVES)), cfg.uav_step_m, lower_m, upper_m
+    )  # [7, 3]
+    move_gain = links.fading[u] * mean_channel_gain(
+        moved[:, None, :], links.user_xy_m, cfg.carrier_frequency_hz, cfg.channel
+    )[:, 0, :]  # [7, K]
+    n = actions.shape[0]
+    gain = np.repeat(links.gain[None], n, axis=0)  # [n, U, K]
+    gain[:, u, :] = move_gain[table.move[actions]]
+    level = np.repeat(links.level_fraction[None], n, axis=0)  # [n, U]
+    level[:, u] = table.level_fraction[actions]
+    ratio = np.repeat(links.split_ratio[None], n, axis=0)  # [n, U]
+    ratio[:, u] = table.split_ratio[actions]
+    return user_rates_bps(
+        cfg.access, gain, links.serving, level, ratio, cfg.max_tx_power_w, cfg.noise_power_w, cfg.bandwidth_hz
+    )
+
+
+def qos_penalty_exponent(rates: np.ndarray, qos_rate_bps: float, candidate_rates: np.ndarray | None) -> int:
+    """λ of eq. 26: 1 if a user is below R_QoS and some candidate meets QoS for all users, else 0.
+
+    :param rates: achieved rates (K,), bit/s.
+    :param candidate_rates: rates (n, K) of the UAV's valid candidates; ``None`` means "not evaluated".
+    """
+    if not np.any(rates < qos_rate_bps) or candidate_rates is None:
+        return 0
+    return int(np.any(np.all(candidate_rates >= qos_rate_bps, axis=1)))
+
+
+def reward(sum_rate_bps: float, penalty_exponent: int, reward_scale: float) -> float:
+    """r = reward_scale · R(t)[kb/s] / 2^λ (eq. 26)."""
+    return reward_scale * (sum_rate_bps / 1e3) / (2.0**penalty_exponent)

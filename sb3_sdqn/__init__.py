@@ -1,0 +1,30 @@
+"""sb3_sdqn: shared, action-masked DQN for Stable-Baselines3 (DESIGN §10).
+
+Works on any Gymnasium env with a ``Discrete`` action space and a ``Dict`` observation
+``{"obs": Box, "action_mask": MultiBinary(n_actions)}`` (plus optional keys) that also exposes
+``action_masks()`` (the sb3-contrib protocol). Never imports the domain package ``envs``.
+"""
+
+from sb3_sdqn.callbacks import AtomicCheckpointCallback, InfoMetricsCallback, atomic_save, latest_checkpoint
+from sb3_sdqn.dqn import MaskedSharedDQN
+from sb3_sdqn.independent import IndependentDQN, IndependentDQNPolicy, MultiAgentQNetwork, PerAgentReplayBuffer
+from sb3_sdqn.masking import masked_argmax, masked_max, sample_valid
+from sb3_sdqn.policies import MaskedDQNPolicy, MaskedQNetwork, ObsKeysExtractor
+
+__all__ = [
+    "AtomicCheckpointCallback",
+    "IndependentDQN",
+    "IndependentDQNPolicy",
+    "InfoMetricsCallback",
+    "MaskedDQNPolicy",
+    "MaskedQNetwork",
+    "MaskedSharedDQN",
+    "MultiAgentQNetwork",
+    "ObsKeysExtractor",
+    "PerAgentReplayBuffer",
+    "atomic_save",
+    "latest_checkpoint",
+    "masked_argmax",
+    "masked_max",
+    "sample_valid",
+]

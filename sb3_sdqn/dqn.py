@@ -1,0 +1,197 @@
+"""MaskedSharedDQN: SB3's DQN with invalid-action masking everywhere it picks or scores an action.
+
+DESIGN §10. One Q-network and one replay buffer shared by every agent of a turn-based env (the
+paper's SDQN). Masks are applied in (a) random exploration, warm-up included, (b) greedy selection,
+in collection and in ``predict(..., action_masks=...)``, and (c) the Bellman target's max over the
+next state's valid actions. The env may be any Gymnasium env with a ``Discrete`` action space and a
+``Dict`` observation holding ``"action_mask"`` (``MultiBinary(n_actions)``).
+"""
+
+from __future__ import annotations
+
+import warnings
+from typing import Any, ClassVar, TypeVar
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from sb3_contrib.common.maskable.utils import get_action_masks
+from stable_baselines3 import DQN
+from stable_baselines3.common.noise import ActionNoise
+from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.type_aliases import DictReplayBufferSamples, MaybeCallback, ReplayBufferSamples
+from torch.nn import functional as F
+
+from sb3_sdqn.masking import as_bool_mask, masked_argmax, masked_max, sample_valid
+from sb3_sdqn.policies import MASK_KEY, MaskedDQNPolicy, observation_mask
+
+SelfMaskedSharedDQN = TypeVar("SelfMaskedSharedDQN", bound="MaskedSharedDQN")
+
+LOSSES = {"mse": F.mse_loss, "huber": F.smooth_l1_loss}
+
+
+class MaskedSharedDQN(DQN):
+    """Shared, action-masked DQN (SDQN).
+
+    Takes every argument of SB3's ``DQN`` (same order and defaults), plus:
+
+    :param loss: ``"mse"`` (the paper, default) or ``"huber"`` (SB3's ``smooth_l1_loss``).
+    :param double_q: double-DQN target: the online network picks the next action (masked argmax),
+        the target network scores it.
+
+    Not supported with Dict observations (SB3 limits): ``optimize_memory_usage`` and ``n_steps > 1``.
+    A ``VecNormalize`` wrapper must leave the mask alone (``norm_obs_keys=["obs"]``).
+    """
+
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
+        "MaskedDQNPolicy": MaskedDQNPolicy,
+        "MultiInputPolicy": MaskedDQNPolicy,
+    }
+    policy: MaskedDQNPolicy
+
+    def __init__(
+        self,
+        policy: str | type[MaskedDQNPolicy],
+        env: Any,
+        *args: Any,
+        loss: str = "mse",
+        double_q: bool = False,
+        **kwargs: Any,
+    ) -> None:
+        if loss not in LOSSES:
+            raise ValueError(f"loss={loss!r}: must be one of {sorted(LOSSES)}")
+        self.loss = loss
+        self.double_q = bool(double_q)
+        super().__init__(policy, env, *args, **kwargs)
+
+    def _setup_model(self) -> None:
+        """Why: reject what SB3 cannot do with Dict observations with a clear message (SB3 asserts)."""
+        if self.optimize_memory_usage:
+            raise ValueError(
+                "optimize_memory_usage=True: SB3's DictReplayBuffer does not support it; use False"
+            )
+        if self.n_steps != 1:
+            raise ValueError(f"n_steps={self.n_steps}: n-step returns need a non-Dict buffer in SB3; use 1")
+        if not isinstance(self.observation_space, spaces.Dict):
+            raise ValueError(
+                f"observation_space={self.observation_space}: {type(self).__name__} needs a spaces.Dict "
+                f"with keys 'obs' and '{MASK_KEY}'"
+            )
+        if MASK_KEY not in self.observation_space.spaces:
+            warnings.warn(
+                f"observation has no '{MASK_KEY}' key: actions are masked via env.action_masks() "
+                "(slower), and the Bellman target is NOT masked",
+                stacklevel=2,
+            )
+        vec_norm = self._vec_normalize_env
+        if vec_norm is not None and vec_norm.norm_obs and MASK_KEY in (vec_norm.norm_obs_keys or []):
+            raise ValueError(f"VecNormalize normalizes '{MASK_KEY}': pass norm_obs_keys=['obs']")
+        super()._setup_model()
+
+    def _sample_action(
+        self, learning_starts: int, action_noise: ActionNoise | None = None, n_envs: int = 1
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Why: SB3 draws warm-up actions from the whole action space; draw among valid ones.
+
+        Masks come from the last observation (no env call per step); ``env.action_masks()`` is the
+        fallback when the observation has no mask key.
+        """
+        masks = self._last_obs.get(MASK_KEY) if isinstance(self._last_obs, dict) else None
+        env_masks = get_action_masks(self.env) if masks is None else None
+        if self.num_timesteps < learning_starts:
+            action = sample_valid(self.action_space, masks if env_masks is None else env_masks)
+        else:
+            action, _ = self.predict(self._last_obs, deterministic=False, action_masks=env_masks)  # type: ignore[arg-type]
+        return action, action
+
+    def predict(
+        self,
+        observation: np.ndarray | dict[str, np.ndarray],
+        state: tuple[np.ndarray, ...] | None = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = False,
+        action_masks: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
+        """ε-greedy action among the valid ones.
+
+        Why: SB3's ε-random action ignores masks and its ``predict`` takes no ``action_masks``.
+
+        :param action_masks: ``[n_actions]`` or ``[n_envs, n_actions]``; overrides
+            ``observation["action_mask"]`` (sb3-contrib protocol).
+        """
+        if not deterministic and np.random.rand() < self.exploration_rate:
+            masks = action_masks if action_masks is not None else observation_mask(observation)
+            n_actions = int(self.action_space.n)
+            masks = np.ones(n_actions, dtype=bool) if masks is None else np.asarray(masks)
+            if not self.policy.is_vectorized_observation(observation):
+                return sample_valid(self.action_space, masks.reshape(1, n_actions)).squeeze(axis=0), state
+            first = observation[next(iter(observation))] if isinstance(observation, dict) else observation
+            masks = np.broadcast_to(masks.reshape(-1, n_actions), (len(first), n_actions))
+            return sample_valid(self.action_space, masks), state
+        return self.policy.predict(observation, state, episode_start, deterministic, action_masks=action_masks)
+
+    @th.no_grad()
+    def _masked_target(self, replay_data: DictReplayBufferSamples | ReplayBufferSamples) -> th.Tensor:
+        """Bellman target ``r + γ (1 − done) · max_{a' valid in s'} Q_target(s', a')``, shape ``[batch, 1]``.
+
+        Why: SB3 maxes over all next actions, so an invalid action's (never trained, often
+        over-estimated) value leaks into every target. The next state's mask is
+        ``next_observations["action_mask"]``: on truncation SB3 stores the terminal observation
+        there (``infos["terminal_observation"]``), so it is the terminal state's mask, not the
+        reset state's. A next state with no valid action contributes 0 (finite, never NaN).
+        ``double_q``: the online network's masked argmax picks ``a'``, the target network scores it.
+        """
+        next_obs = replay_data.next_observations
+        next_mask = observation_mask(next_obs)
+        next_q_target = self.q_net_target(next_obs)  # [batch, n_actions]
+        if self.double_q:
+            best = masked_argmax(self.q_net(next_obs), next_mask)  # [batch]
+            next_q = next_q_target.gather(1, best.unsqueeze(1)).squeeze(1)  # [batch]
+            if next_mask is not None:
+                next_q = th.where(as_bool_mask(next_mask).any(dim=1), next_q, th.zeros_like(next_q))
+        else:
+            next_q = masked_max(next_q_target, next_mask)  # [batch]
+        discounts = getattr(replay_data, "discounts", None)
+        discounts = self.gamma if discounts is None else discounts
+        return replay_data.rewards + (1 - replay_data.dones) * discounts * next_q.reshape(-1, 1)
+
+    def _td_loss(self, replay_data: DictReplayBufferSamples | ReplayBufferSamples) -> th.Tensor:
+        """TD loss (``self.loss``) of the taken actions' Q-values against ``_masked_target``."""
+        current_q = self.q_net(replay_data.observations).gather(1, replay_data.actions.long())  # [batch, 1]
+        return LOSSES[self.loss](current_q, self._masked_target(replay_data))
+
+    def train(self, gradient_steps: int, batch_size: int = 100) -> None:
+        """Why: SB3's ``DQN.train`` uses an unmasked target and a fixed Huber loss; else the same."""
+        self.policy.set_training_mode(True)
+        self._update_learning_rate(self.policy.optimizer)
+        losses = []
+        for _ in range(gradient_steps):
+            replay_data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
+            loss = self._td_loss(replay_data)
+            losses.append(loss.item())
+            self.policy.optimizer.zero_grad()
+            loss.backward()
+            th.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
+            self.policy.optimizer.step()
+        self._n_updates += gradient_steps
+        self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
+        self.logger.record("train/loss", np.mean(losses))
+
+    def learn(
+        self: SelfMaskedSharedDQN,
+        total_timesteps: int,
+        callback: MaybeCallback = None,
+        log_interval: int = 4,
+        tb_log_name: str = "MaskedSharedDQN",
+        reset_num_timesteps: bool = True,
+        progress_bar: bool = False,
+    ) -> SelfMaskedSharedDQN:
+        """Why: only to name the TensorBoard run after this class (SB3's DQN says "DQN")."""
+        return super().learn(
+            total_timesteps=total_timesteps,
+            callback=callback,
+            log_interval=log_interval,
+            tb_log_name=tb_log_name,
+            reset_num_timesteps=reset_num_timesteps,
+            progress_bar=progress_bar,
+        )

@@ -1,0 +1,146 @@
+"""Q-network and policy that read chosen Dict keys and mask greedy actions (DESIGN §10).
+
+The observation is ``Dict({"obs": Box, "action_mask": MultiBinary(n_actions)} [+ other keys])``.
+By default the network reads ``"obs"`` only (the paper's input); other keys (the mask, an agent
+index) are routed around it. Greedy actions are restricted to ``observation["action_mask"]``, or to
+an explicit ``action_masks`` argument, which takes precedence.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.preprocessing import get_flattened_obs_dim
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
+from stable_baselines3.dqn.policies import DQNPolicy, QNetwork
+from torch import nn
+
+from sb3_sdqn.masking import masked_argmax
+
+MASK_KEY = "action_mask"
+
+
+def observation_mask(observation: PyTorchObs, action_masks: th.Tensor | None = None) -> th.Tensor | None:
+    """The mask to apply: ``action_masks`` if given, else ``observation["action_mask"]``, else None."""
+    if action_masks is not None:
+        return action_masks
+    if isinstance(observation, dict):
+        return observation.get(MASK_KEY)
+    return None
+
+
+class ObsKeysExtractor(BaseFeaturesExtractor):
+    """Flatten and concatenate only the chosen keys of a Dict observation.
+
+    Why not SB3's ``CombinedExtractor``: it feeds every key, so the mask and an agent index would
+    enter the network. The paper's input is the state abstraction alone (``"obs"``); feeding the
+    mask is the option ``keys=("obs", "action_mask")``.
+
+    :param observation_space: a ``spaces.Dict`` holding every key in ``keys``.
+    :param keys: the keys to read, in order. Discrete keys arrive one-hot (SB3 preprocessing).
+    """
+
+    def __init__(self, observation_space: spaces.Dict, keys: Sequence[str] = ("obs",)) -> None:
+        if not isinstance(observation_space, spaces.Dict):
+            raise ValueError(
+                f"observation_space={observation_space}: ObsKeysExtractor needs a spaces.Dict "
+                "(e.g. {'obs': Box, 'action_mask': MultiBinary})"
+            )
+        keys = (keys,) if isinstance(keys, str) else tuple(keys)
+        missing = [k for k in keys if k not in observation_space.spaces]
+        if not keys or missing:
+            raise ValueError(
+                f"keys={keys}: each key must be one of the observation keys {list(observation_space.spaces)}"
+            )
+        super().__init__(observation_space, sum(get_flattened_obs_dim(observation_space[k]) for k in keys))
+        self.keys = keys
+
+    def forward(self, observations: dict[str, th.Tensor]) -> th.Tensor:
+        if len(self.keys) == 1:
+            return observations[self.keys[0]].flatten(1)  # [batch, features_dim]
+        return th.cat([observations[k].flatten(1) for k in self.keys], dim=1)
+
+
+class MaskedQNetwork(QNetwork):
+    """``QNetwork`` whose greedy action is restricted to the valid actions."""
+
+    def _predict(
+        self, observation: PyTorchObs, deterministic: bool = True, action_masks: th.Tensor | None = None
+    ) -> th.Tensor:
+        """Why: SB3's argmax ranges over all actions; a greedy action must be valid (DESIGN §10 (b))."""
+        return masked_argmax(self(observation), observation_mask(observation, action_masks))
+
+
+class MaskedDQNPolicy(DQNPolicy):
+    """DQN policy (online + target ``MaskedQNetwork``) for Dict observations with an action mask.
+
+    Same arguments as SB3's ``DQNPolicy``; only the default features extractor differs
+    (``ObsKeysExtractor`` reading ``"obs"``). ``predict`` accepts ``action_masks`` (sb3-contrib
+    protocol), which overrides the observation's mask.
+    """
+
+    q_net: MaskedQNetwork
+    q_net_target: MaskedQNetwork
+
+    def __init__(
+        self,
+        observation_space: spaces.Dict,
+        action_space: spaces.Discrete,
+        lr_schedule: Schedule,
+        net_arch: list[int] | None = None,
+        activation_fn: type[nn.Module] = nn.ReLU,
+        features_extractor_class: type[BaseFeaturesExtractor] = ObsKeysExtractor,
+        features_extractor_kwargs: dict[str, Any] | None = None,
+        normalize_images: bool = True,
+        optimizer_class: type[th.optim.Optimizer] = th.optim.Adam,
+        optimizer_kwargs: dict[str, Any] | None = None,
+    ) -> None:
+        super().__init__(
+            observation_space,
+            action_space,
+            lr_schedule,
+            net_arch,
+            activation_fn,
+            features_extractor_class,
+            features_extractor_kwargs,
+            normalize_images,
+            optimizer_class,
+            optimizer_kwargs,
+        )
+
+    def make_q_net(self) -> MaskedQNetwork:
+        """Why: build the masking ``QNetwork`` subclass instead of SB3's (one per call, not shared)."""
+        net_args = self._update_features_extractor(self.net_args, features_extractor=None)
+        return MaskedQNetwork(**net_args).to(self.device)
+
+    def _predict(
+        self, obs: PyTorchObs, deterministic: bool = True, action_masks: th.Tensor | None = None
+    ) -> th.Tensor:
+        return self.q_net._predict(obs, deterministic=deterministic, action_masks=action_masks)
+
+    def predict(
+        self,
+        observation: np.ndarray | dict[str, np.ndarray],
+        state: tuple[np.ndarray, ...] | None = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = False,
+        action_masks: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
+        """Greedy action; ``action_masks`` ``[n_actions]`` or ``[batch, n_actions]`` overrides the obs mask.
+
+        Why: SB3's ``BasePolicy.predict`` has no mask argument; without one it is used unchanged.
+        """
+        if action_masks is None:
+            return super().predict(observation, state, episode_start, deterministic)
+        self.set_training_mode(False)
+        obs_tensor, vectorized_env = self.obs_to_tensor(observation)
+        masks = th.as_tensor(np.asarray(action_masks), device=self.device).reshape(-1, int(self.action_space.n))
+        with th.no_grad():
+            actions = self._predict(obs_tensor, deterministic=deterministic, action_masks=masks)
+        actions = actions.cpu().numpy().reshape(-1)
+        return (actions if vectorized_env else actions.squeeze(axis=0)), state

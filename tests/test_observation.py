@@ -1,0 +1,43 @@
+"""State abstraction (eq. 22, DESIGN §7): own UAV and users first, scaled to [0, 1]."""
+
+import numpy as np
+import pytest
+
+from envs.uav_noma.observation import abstract_state, serving_snr_db
+
+LOWER = np.array([0.0, 0.0, 20.0])
+UPPER = np.array([1000.0, 1000.0, 150.0])
+
+
+def test_serving_snr_at_full_power():
+    gain = np.array([[1e-8, 1e-10], [1e-9, 1e-7]])
+    serving = np.array([0, 1])
+    # user 0: 1.0 W · 1e-8 / 1e-9 = 10 → 10 dB ; user 1: 1.0 · 1e-7 / 1e-9 = 100 → 20 dB
+    np.testing.assert_allclose(serving_snr_db(gain, serving, 1.0, 1e-9), [10.0, 20.0])
+
+
+def test_layout_own_uav_and_users_first_sorted_weakest_first():
+    uav = np.array([[100.0, 200.0, 20.0], [500.0, 500.0, 150.0], [1000.0, 0.0, 85.0]])
+    snr = np.array([0.0, 60.0, 20.0, -20.0, 40.0])  # → csi (snr+20)/80 = .25, 1, .5, 0, .75
+    serving = np.array([1, 1, 0, 2, 1])
+    s = abstract_state(1, uav, snr, serving, LOWER, UPPER, (-20.0, 60.0))
+    assert s.dtype == np.float32 and s.shape == (3 * 3 + 5,)
+    # own UAV 1, then UAVs 0 and 2; z scaled (h - 20) / 130
+    np.testing.assert_allclose(s[:9], [0.5, 0.5, 1.0, 0.1, 0.2, 0.0, 1.0, 0.0, 65 / 130], rtol=1e-6)
+    # own users (0, 1, 4) sorted: .25, .75, 1 ; then UAV 0's user 2 (.5) ; then UAV 2's user 3 (0)
+    np.testing.assert_allclose(s[9:], [0.25, 0.75, 1.0, 0.5, 0.0], rtol=1e-6)
+
+
+def test_csi_is_clipped_and_flat_axis_scales_to_zero():
+    uav = np.array([[0.0, 0.0, 100.0]])
+    s = abstract_state(0, uav, np.array([-50.0, 99.0]), np.array([0, 0]), LOWER * [1, 1, 0] + [0, 0, 100],
+                       UPPER * [1, 1, 0] + [0, 0, 100], (-20.0, 60.0))  # fmt: skip
+    assert s[2] == 0.0  # 2D flight: zero-height box
+    np.testing.assert_allclose(s[3:], [0.0, 1.0])
+
+
+@pytest.mark.parametrize("acting", [0, 1, 2])
+def test_every_uav_sees_itself_first(acting):
+    uav = np.arange(9, dtype=float).reshape(3, 3) * 10 + 20
+    s = abstract_state(acting, uav, np.zeros(3), np.array([0, 1, 2]), LOWER, UPPER, (-20.0, 60.0))
+    np.testing.assert_allclose(s[:3], (uav[acting] - LOWER) / (UPPER - LOWER), rtol=1e-6)
