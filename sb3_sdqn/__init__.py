@@ -7,9 +7,15 @@ Works on any Gymnasium env with a ``Discrete`` action space and a ``Dict`` obser
 
 from sb3_sdqn.callbacks import AtomicCheckpointCallback, InfoMetricsCallback, atomic_save, latest_checkpoint
 from sb3_sdqn.dqn import MaskedSharedDQN
-from sb3_sdqn.independent import IndependentDQN, IndependentDQNPolicy, MultiAgentQNetwork, PerAgentReplayBuffer
+from sb3_sdqn.independent import (
+    IndependentDQN,
+    IndependentDQNPolicy,
+    MultiAgentQNetwork,
+    PerAgentReplayBuffer,
+)
 from sb3_sdqn.masking import masked_argmax, masked_max, sample_valid
 from sb3_sdqn.policies import MaskedDQNPolicy, MaskedQNetwork, ObsKeysExtractor
+from sb3_sdqn.safe_load import SafeLoadError, check_action_space, load_safe
 
 __all__ = [
     "AtomicCheckpointCallback",
@@ -22,8 +28,11 @@ __all__ = [
     "MultiAgentQNetwork",
     "ObsKeysExtractor",
     "PerAgentReplayBuffer",
+    "SafeLoadError",
     "atomic_save",
+    "check_action_space",
     "latest_checkpoint",
+    "load_safe",
     "masked_argmax",
     "masked_max",
     "sample_valid",

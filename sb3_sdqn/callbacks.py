@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import contextlib
 import difflib
+import glob
 import os
 import pickle
 import re
@@ -66,13 +67,17 @@ class InfoMetricsCallback(BaseCallback):
         all_keys = self.step_keys + self.sum_keys + self.count_keys + self.hist_keys
         repeated = sorted({k for k in all_keys if all_keys.count(k) > 1})
         if repeated:
-            raise ValueError(f"keys {repeated} appear in more than one of step/sum/count/hist_keys; list each once")
+            raise ValueError(
+                f"keys {repeated} appear in more than one of step/sum/count/hist_keys; list each once"
+            )
         for name, mapping in (("scale", scale or {}), ("rename", rename or {})):
             for key in mapping:
                 if key not in all_keys:
                     near = difflib.get_close_matches(key, all_keys, n=1)
                     hint = f"; did you mean {near[0]!r}?" if near else ""
-                    raise ValueError(f"{name} key {key!r} is not one of the listed info keys {list(all_keys)}{hint}")
+                    raise ValueError(
+                        f"{name} key {key!r} is not one of the listed info keys {list(all_keys)}{hint}"
+                    )
         self.scale = {k: float(v) for k, v in (scale or {}).items()}
         self.tags = {k: f"{prefix}/{(rename or {}).get(k, k)}" for k in all_keys}
         self.dump = dump
@@ -89,11 +94,11 @@ class InfoMetricsCallback(BaseCallback):
         for i, info in enumerate(self.locals["infos"]):
             for j, key in enumerate(self.step_keys):
                 if (value := info.get(key)) is not None:
-                    self._step_sum[i, j] += float(np.mean(value))
+                    self._step_sum[i, j] += value if np.isscalar(value) else np.mean(value)
                     self._step_n[i, j] += 1
             for j, key in enumerate(self.sum_keys):
                 if (value := info.get(key)) is not None:
-                    self._sum[i, j] += float(np.sum(value))
+                    self._sum[i, j] += value if np.isscalar(value) else np.sum(value)
             for j, key in enumerate(self.count_keys):
                 if (value := info.get(key)) is not None:
                     self._count[i, j] += np.count_nonzero(value)
@@ -166,19 +171,31 @@ class AtomicCheckpointCallback(CheckpointCallback):
     truncated zip under the final name, and a resume then loads garbage or crashes. Here every file
     goes through ``atomic_save``; the replay buffer and VecNormalize files are written before the
     model zip, so a complete zip implies complete companions. Use ``latest_checkpoint`` to resume.
+    At start it removes the temp files a killed run left (``.<name_prefix>_*.tmp`` in ``save_path``).
     """
+
+    def _init_callback(self) -> None:
+        super()._init_callback()
+        for stale in Path(self.save_path).glob(f".{glob.escape(self.name_prefix)}_*.tmp"):
+            with contextlib.suppress(FileNotFoundError):
+                stale.unlink()
 
     def _on_step(self) -> bool:
         if self.n_calls % self.save_freq != 0:
             return True
         if self.save_replay_buffer and getattr(self.model, "replay_buffer", None) is not None:
-            path = atomic_save(self._checkpoint_path("replay_buffer_", extension="pkl"), self.model.save_replay_buffer)  # type: ignore[attr-defined]
+            path = atomic_save(
+                self._checkpoint_path("replay_buffer_", extension="pkl"), self.model.save_replay_buffer
+            )  # type: ignore[attr-defined]
             if self.verbose >= 2:
                 print(f"Saving model replay buffer checkpoint to {path}")
         vec_normalize = self.model.get_vec_normalize_env()
         if self.save_vecnormalize and vec_normalize is not None:
             # same bytes as VecNormalize.save(path), which only accepts a path
-            path = atomic_save(self._checkpoint_path("vecnormalize_", extension="pkl"), lambda f: pickle.dump(vec_normalize, f))
+            path = atomic_save(
+                self._checkpoint_path("vecnormalize_", extension="pkl"),
+                lambda f: pickle.dump(vec_normalize, f),
+            )
             if self.verbose >= 2:
                 print(f"Saving model VecNormalize to {path}")
         path = atomic_save(self._checkpoint_path(extension="zip"), self.model.save)

@@ -9,6 +9,8 @@ next state's valid actions. The env may be any Gymnasium env with a ``Discrete``
 
 from __future__ import annotations
 
+import io
+import os
 import warnings
 from typing import Any, ClassVar, TypeVar
 
@@ -19,15 +21,20 @@ from sb3_contrib.common.maskable.utils import get_action_masks
 from stable_baselines3 import DQN
 from stable_baselines3.common.noise import ActionNoise
 from stable_baselines3.common.policies import BasePolicy
-from stable_baselines3.common.type_aliases import DictReplayBufferSamples, MaybeCallback, ReplayBufferSamples
-from torch.nn import functional as F
+from stable_baselines3.common.type_aliases import (
+    DictReplayBufferSamples,
+    GymEnv,
+    MaybeCallback,
+    ReplayBufferSamples,
+)
+from torch.nn import functional
 
 from sb3_sdqn.masking import as_bool_mask, masked_argmax, masked_max, sample_valid
 from sb3_sdqn.policies import MASK_KEY, MaskedDQNPolicy, observation_mask
 
 SelfMaskedSharedDQN = TypeVar("SelfMaskedSharedDQN", bound="MaskedSharedDQN")
 
-LOSSES = {"mse": F.mse_loss, "huber": F.smooth_l1_loss}
+LOSSES = {"mse": functional.mse_loss, "huber": functional.smooth_l1_loss}
 
 
 class MaskedSharedDQN(DQN):
@@ -40,7 +47,8 @@ class MaskedSharedDQN(DQN):
         the target network scores it.
 
     Not supported with Dict observations (SB3 limits): ``optimize_memory_usage`` and ``n_steps > 1``.
-    A ``VecNormalize`` wrapper must leave the mask alone (``norm_obs_keys=["obs"]``).
+    A ``VecNormalize`` wrapper must leave the mask alone (``norm_obs_keys=["obs"]``; SB3 refuses
+    to normalize a ``MultiBinary`` key anyway).
     """
 
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
@@ -83,10 +91,9 @@ class MaskedSharedDQN(DQN):
                 "(slower), and the Bellman target is NOT masked",
                 stacklevel=2,
             )
-        vec_norm = self._vec_normalize_env
-        if vec_norm is not None and vec_norm.norm_obs and MASK_KEY in (vec_norm.norm_obs_keys or []):
-            raise ValueError(f"VecNormalize normalizes '{MASK_KEY}': pass norm_obs_keys=['obs']")
         super()._setup_model()
+        # SB3 stores train_freq only pickled; this JSON copy lets load(safe=True) restore it.
+        self.train_freq_json = [int(self.train_freq.frequency), self.train_freq.unit.value]
 
     def _sample_action(
         self, learning_starts: int, action_noise: ActionNoise | None = None, n_envs: int = 1
@@ -120,15 +127,18 @@ class MaskedSharedDQN(DQN):
             ``observation["action_mask"]`` (sb3-contrib protocol).
         """
         if not deterministic and np.random.rand() < self.exploration_rate:
-            masks = action_masks if action_masks is not None else observation_mask(observation)
             n_actions = int(self.action_space.n)
-            masks = np.ones(n_actions, dtype=bool) if masks is None else np.asarray(masks)
+            masks = action_masks if action_masks is not None else observation_mask(observation)
+            masks = (
+                np.ones((1, n_actions), bool) if masks is None else np.asarray(masks).reshape(-1, n_actions)
+            )
             if not self.policy.is_vectorized_observation(observation):
-                return sample_valid(self.action_space, masks.reshape(1, n_actions)).squeeze(axis=0), state
-            first = observation[next(iter(observation))] if isinstance(observation, dict) else observation
-            masks = np.broadcast_to(masks.reshape(-1, n_actions), (len(first), n_actions))
-            return sample_valid(self.action_space, masks), state
-        return self.policy.predict(observation, state, episode_start, deterministic, action_masks=action_masks)
+                return sample_valid(self.action_space, masks[:1]).squeeze(axis=0), state
+            n_batch = len(next(iter(observation.values())))  # type: ignore[union-attr]
+            return sample_valid(self.action_space, np.broadcast_to(masks, (n_batch, n_actions))), state
+        return self.policy.predict(
+            observation, state, episode_start, deterministic, action_masks=action_masks
+        )
 
     @th.no_grad()
     def _masked_target(self, replay_data: DictReplayBufferSamples | ReplayBufferSamples) -> th.Tensor:
@@ -176,6 +186,42 @@ class MaskedSharedDQN(DQN):
         self._n_updates += gradient_steps
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
         self.logger.record("train/loss", np.mean(losses))
+
+    @classmethod
+    def load(  # type: ignore[override]
+        cls: type[SelfMaskedSharedDQN],
+        path: str | os.PathLike | io.BufferedIOBase,
+        env: GymEnv | None = None,
+        device: th.device | str = "auto",
+        custom_objects: dict[str, Any] | None = None,
+        print_system_info: bool = False,
+        force_reset: bool = True,
+        safe: bool = False,
+        **kwargs: Any,
+    ) -> SelfMaskedSharedDQN:
+        """SB3's ``load``; with ``safe=True``, :func:`sb3_sdqn.safe_load.load_safe` (nothing unpickled).
+
+        Why: SB3's ``load`` unpickles the zip's non-JSON fields, which runs any code a crafted file
+        names. Use ``safe=True`` for a zip you did not write; ``safe=False`` (default) is SB3's
+        behaviour, for trusted files. Safe loading always resets the env (``force_reset``) and
+        ignores ``print_system_info``.
+
+        :raises ValueError: (``SafeLoadError``) with ``safe=True``, when the zip is unreadable, holds
+            a pickled field or class outside the allow-list, or does not fit ``env``.
+        """
+        if safe:
+            from sb3_sdqn.safe_load import load_safe  # safe_load imports this module
+
+            return load_safe(path, cls, env=env, device=device, custom_objects=custom_objects, **kwargs)  # type: ignore[return-value,arg-type]
+        return super().load(
+            path,
+            env=env,
+            device=device,
+            custom_objects=custom_objects,
+            print_system_info=print_system_info,
+            force_reset=force_reset,
+            **kwargs,
+        )
 
     def learn(
         self: SelfMaskedSharedDQN,

@@ -49,7 +49,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     """Register, then run ``rl_zoo3.enjoy.enjoy()`` on ``argv`` (default: ``sys.argv[1:]``)."""
     args, animation = enjoy_args(sys.argv[1:] if argv is None else argv)
     if {"-h", "--help"} & set(args):
-        print("sb3_sdqn.enjoy: also --animation PATH.gif (record the first episode); rl-zoo3's flags follow.\n")
+        print("sb3_sdqn.enjoy also takes --animation PATH.gif (records the first episode).\n")
     os.environ[REPORT_ENV_VAR] = "1"
     if animation is not None:
         os.environ[ANIMATION_ENV_VAR] = animation

@@ -34,6 +34,8 @@ from sb3_sdqn.policies import MaskedDQNPolicy, MaskedQNetwork, observation_mask
 
 SelfIndependentDQN = TypeVar("SelfIndependentDQN", bound="IndependentDQN")
 
+_MAX_RECENT = 4096  # acting agents remembered between training rounds
+
 
 def _check_agent_key(observation_space: spaces.Space, agent_key: str) -> int:
     """Return ``n_agents``; ValueError if ``observation_space[agent_key]`` is not a Discrete space."""
@@ -66,6 +68,7 @@ class MultiAgentQNetwork(BasePolicy):
         self.agent_key = agent_key
 
     def forward(self, obs: PyTorchObs) -> th.Tensor:
+        """Q-values ``[batch, n_actions]``, each row from its own agent's network."""
         agent = obs[self.agent_key].reshape(-1).long()  # type: ignore[index]  # [batch]
         first = int(agent[0])
         if bool((agent == first).all()):
@@ -96,7 +99,9 @@ class IndependentDQNPolicy(MaskedDQNPolicy):
     q_net: MultiAgentQNetwork  # type: ignore[assignment]
     q_net_target: MultiAgentQNetwork  # type: ignore[assignment]
 
-    def __init__(self, observation_space: spaces.Dict, *args: Any, agent_key: str = "agent", **kwargs: Any) -> None:
+    def __init__(
+        self, observation_space: spaces.Dict, *args: Any, agent_key: str = "agent", **kwargs: Any
+    ) -> None:
         self.n_agents = _check_agent_key(observation_space, agent_key)
         self.agent_key = agent_key  # set before super().__init__, which builds the nets
         super().__init__(observation_space, *args, **kwargs)
@@ -104,9 +109,11 @@ class IndependentDQNPolicy(MaskedDQNPolicy):
     def make_q_net(self) -> MultiAgentQNetwork:  # type: ignore[override]
         """Why: one independent masked Q-network (own features extractor) per agent."""
         nets = [MaskedDQNPolicy.make_q_net(self) for _ in range(self.n_agents)]
-        return MultiAgentQNetwork(self.observation_space, self.action_space, nets, self.agent_key).to(self.device)  # type: ignore[arg-type]
+        q_net = MultiAgentQNetwork(self.observation_space, self.action_space, nets, self.agent_key)  # type: ignore[arg-type]
+        return q_net.to(self.device)
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
+        """Why: ``agent_key`` must travel with a policy saved on its own (``policy.save``)."""
         return {**super()._get_constructor_parameters(), "agent_key": self.agent_key}
 
 
@@ -115,8 +122,10 @@ class PerAgentReplayBuffer(DictReplayBuffer):
 
     ``add`` stores each env's transition in the buffer of the agent that acted (the agent of
     ``obs``, not of ``next_obs``). ``sample`` draws from the buffer of an agent that acted since
-    the last training round, cycling through them when there are several (``n_envs > 1`` or
-    ``train_freq > 1``), so each gradient step uses one agent's transitions only.
+    the last training round, newest first, so with one env and ``train_freq=1`` it is the agent
+    that just acted. With several (``train_freq = k`` steps and ``gradient_steps = k``, or
+    ``n_envs > 1``) it cycles through them, the start rotating by round, so each gradient step
+    uses one agent's transitions only and every acting agent gets its share.
 
     :param agent_key: observation key (``Discrete(n_agents)``) telling which agent acts.
     Other arguments: as ``DictReplayBuffer``.
@@ -141,11 +150,15 @@ class PerAgentReplayBuffer(DictReplayBuffer):
         self.optimize_memory_usage = False
         self.handle_timeout_termination = handle_timeout_termination
         self.buffers = [
-            DictReplayBuffer(buffer_size, observation_space, action_space, device, 1, False, handle_timeout_termination)
+            DictReplayBuffer(
+                buffer_size, observation_space, action_space, device, 1, False, handle_timeout_termination
+            )
             for _ in range(n_agents)
         ]
         self.recent_agents: list[int] = []  # agents that acted since the last training round
-        self._n_sampled = 0
+        self.last_sampled_agent: int | None = None
+        self._n_sampled = 0  # batches drawn in the current training round
+        self._n_rounds = 0  # training rounds so far (rotates the first agent of a round)
 
     @property
     def device(self) -> th.device:  # type: ignore[override]
@@ -168,9 +181,11 @@ class PerAgentReplayBuffer(DictReplayBuffer):
         infos: list[dict[str, Any]],
     ) -> None:
         agents = np.asarray(obs[self.agent_key]).reshape(-1).astype(np.int64).tolist()  # [n_envs]
-        if self._n_sampled:
+        if self._n_sampled:  # a training round has ended: a new round starts with these agents
             self.recent_agents, self._n_sampled = [], 0
+            self._n_rounds += 1
         self.recent_agents.extend(agents)
+        del self.recent_agents[:-_MAX_RECENT]  # bounded during a long warm-up
         if self.n_envs == 1:
             self.buffers[agents[0]].add(obs, next_obs, action, reward, done, infos)
             return
@@ -188,12 +203,17 @@ class PerAgentReplayBuffer(DictReplayBuffer):
     def sample(self, batch_size: int, env: VecNormalize | None = None) -> DictReplayBufferSamples:  # type: ignore[override]
         agents = self.recent_agents or [i for i, b in enumerate(self.buffers) if b.size() > 0]
         if not agents:
-            raise ValueError("PerAgentReplayBuffer.sample: every agent's buffer is empty; add transitions first")
-        agent = agents[self._n_sampled % len(agents)]
+            raise ValueError(
+                "PerAgentReplayBuffer.sample: every agent's buffer is empty; add transitions first"
+            )
+        agent = agents[-1 - (self._n_sampled + self._n_rounds) % len(agents)]
         self._n_sampled += 1
+        self.last_sampled_agent = agent
         return self.buffers[agent].sample(batch_size, env=env)
 
-    def _get_samples(self, batch_inds: np.ndarray, env: VecNormalize | None = None) -> DictReplayBufferSamples:  # type: ignore[override]
+    def _get_samples(
+        self, batch_inds: np.ndarray, env: VecNormalize | None = None
+    ) -> DictReplayBufferSamples:  # type: ignore[override]
         raise NotImplementedError("indices are per agent: use sample() or buffers[agent]._get_samples()")
 
     def size(self) -> int:
@@ -202,7 +222,7 @@ class PerAgentReplayBuffer(DictReplayBuffer):
     def reset(self) -> None:
         for b in self.buffers:
             b.reset()
-        self.recent_agents, self._n_sampled = [], 0
+        self.recent_agents, self._n_sampled, self._n_rounds = [], 0, 0
 
 
 class IndependentDQN(MaskedSharedDQN):
@@ -222,7 +242,12 @@ class IndependentDQN(MaskedSharedDQN):
     policy: IndependentDQNPolicy  # type: ignore[assignment]
 
     def __init__(
-        self, policy: str | type[IndependentDQNPolicy], env: Any, *args: Any, agent_key: str = "agent", **kwargs: Any
+        self,
+        policy: str | type[IndependentDQNPolicy],
+        env: Any,
+        *args: Any,
+        agent_key: str = "agent",
+        **kwargs: Any,
     ) -> None:
         self.agent_key = agent_key
         super().__init__(policy, env, *args, **kwargs)
@@ -231,10 +256,13 @@ class IndependentDQN(MaskedSharedDQN):
         """Why: plug in the per-agent policy and buffers (and check the agent key) before SB3 builds them."""
         _check_agent_key(self.observation_space, self.agent_key)
         if not issubclass(self.policy_class, IndependentDQNPolicy):
-            raise ValueError(f"policy={self.policy_class.__name__}: IndependentDQN needs IndependentDQNPolicy")
+            raise ValueError(
+                f"policy={self.policy_class.__name__}: IndependentDQN needs IndependentDQNPolicy"
+            )
         if self.replay_buffer_class not in (None, PerAgentReplayBuffer):
             raise ValueError(
-                f"replay_buffer_class={self.replay_buffer_class.__name__}: IndependentDQN uses PerAgentReplayBuffer"
+                f"replay_buffer_class={self.replay_buffer_class.__name__}: "
+                "IndependentDQN always uses PerAgentReplayBuffer"
             )
         self.replay_buffer_class = PerAgentReplayBuffer
         self.replay_buffer_kwargs = {**self.replay_buffer_kwargs, "agent_key": self.agent_key}
@@ -251,4 +279,6 @@ class IndependentDQN(MaskedSharedDQN):
         progress_bar: bool = False,
     ) -> SelfIndependentDQN:
         """Why: only to name the TensorBoard run after this class."""
-        return super().learn(total_timesteps, callback, log_interval, tb_log_name, reset_num_timesteps, progress_bar)
+        return super().learn(
+            total_timesteps, callback, log_interval, tb_log_name, reset_num_timesteps, progress_bar
+        )

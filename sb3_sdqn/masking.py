@@ -59,7 +59,9 @@ def masked_max(q: th.Tensor, mask: th.Tensor | None) -> th.Tensor:
     return th.where(best > -0.5 * big, best, 0.0)
 
 
-def sample_valid(rng: np.random.Generator | spaces.Discrete, mask: np.ndarray | None, n_actions: int = 0) -> np.ndarray:
+def sample_valid(
+    rng: np.random.Generator | spaces.Discrete, mask: np.ndarray | None, n_actions: int = 0
+) -> np.ndarray:
     """Draw one action per row uniformly among the valid ones (exploration, DESIGN §10 (a)).
 
     Vectorized: a uniform key per action, invalid keys set to −1, argmax per row.
@@ -69,14 +71,16 @@ def sample_valid(rng: np.random.Generator | spaces.Discrete, mask: np.ndarray | 
     :param mask: validity ``[batch, n_actions]`` or ``[n_actions]`` (bool or 0/1); ``None`` = all valid
         (then ``n_actions`` or the space gives the width and one row is drawn).
     :param n_actions: number of actions when ``mask`` is ``None`` and ``rng`` is a Generator.
-    :return: int64 actions ``[batch]``. A row with no valid action draws uniformly over all actions.
+    :return: int64 actions ``[batch]`` (plus the space's ``start``). A row with no valid action draws
+        uniformly over all actions.
     """
+    start = 0
     if isinstance(rng, spaces.Discrete):
-        n_actions, rng = int(rng.n), rng.np_random
+        n_actions, start, rng = int(rng.n), int(rng.start), rng.np_random
     if mask is None:
         if n_actions <= 0:
             raise ValueError(f"n_actions={n_actions}: give a mask, a Discrete space or n_actions >= 1")
-        return rng.integers(n_actions, size=1)
+        return start + rng.integers(n_actions, size=1)
     mask = np.asarray(mask)
     mask = mask.reshape(-1, mask.shape[-1])  # [batch, n_actions]
     keys = np.where(mask, rng.random(mask.shape), -1.0)  # [batch, n_actions]
@@ -84,4 +88,4 @@ def sample_valid(rng: np.random.Generator | spaces.Discrete, mask: np.ndarray | 
     any_valid = mask.any(axis=1)
     if not any_valid.all():
         action = np.where(any_valid, action, rng.integers(mask.shape[1], size=len(action)))
-    return action
+    return start + action

@@ -139,7 +139,9 @@ class MaskedDQNPolicy(DQNPolicy):
             return super().predict(observation, state, episode_start, deterministic)
         self.set_training_mode(False)
         obs_tensor, vectorized_env = self.obs_to_tensor(observation)
-        masks = th.as_tensor(np.asarray(action_masks), device=self.device).reshape(-1, int(self.action_space.n))
+        masks = th.as_tensor(np.asarray(action_masks), device=self.device).reshape(
+            -1, int(self.action_space.n)
+        )
         with th.no_grad():
             actions = self._predict(obs_tensor, deterministic=deterministic, action_masks=masks)
         actions = actions.cpu().numpy().reshape(-1)

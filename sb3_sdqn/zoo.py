@@ -89,7 +89,9 @@ def sample_masked_dqn_params(
         "learning_rate": trial.suggest_float("learning_rate", 1e-4, 1e-2, log=True),
         "batch_size": trial.suggest_categorical("batch_size", [32, 64, 128, 256]),
         "buffer_size": trial.suggest_categorical("buffer_size", [5_000, 10_000, 50_000, 100_000]),
-        "target_update_interval": trial.suggest_categorical("target_update_interval", [500, 1000, 2000, 5000]),
+        "target_update_interval": trial.suggest_categorical(
+            "target_update_interval", [500, 1000, 2000, 5000]
+        ),
         "exploration_fraction": trial.suggest_float("exploration_fraction", 0.1, 0.9),
         "gamma": trial.suggest_categorical("gamma", [0.9, 0.95, 0.98, 0.99, 0.995]),
         "net_width": trial.suggest_categorical("net_width", list(NET_WIDTHS)),
@@ -100,7 +102,8 @@ def sample_masked_dqn_params(
 # ---------------------------------------------------------------------- Optuna: MaskablePPO
 def _read_obs_only(hyperparams: dict[str, Any]) -> dict[str, Any]:
     """Keep the mask out of the network's input: rl-zoo3's PPO search replaces ``policy_kwargs``."""
-    hyperparams["policy_kwargs"] = {**hyperparams.get("policy_kwargs", {}), "features_extractor_class": ObsKeysExtractor}
+    policy_kwargs = hyperparams.get("policy_kwargs", {})
+    hyperparams["policy_kwargs"] = {**policy_kwargs, "features_extractor_class": ObsKeysExtractor}
     return hyperparams
 
 

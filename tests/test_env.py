@@ -96,7 +96,7 @@ def test_invalid_action_without_masking_moves_keeps_gear_and_is_penalized():
     assert info["invalid_action"] and info["qos_penalty"] == 1
     assert env.sim.uav_xyz_m[u, 0] == pytest.approx(xyz[0] + 5.0)
     assert env.sim.level_fraction[u] == level and env.sim.split_ratio[u] == ratio
-    assert r == pytest.approx(0.01 * info["sum_rate_kbps"] / 2)
+    assert r == pytest.approx(env.cfg.reward_scale * info["sum_rate_kbps"] / 2)
 
 
 def test_2d_keeps_altitude_and_masks_vertical_moves():

@@ -141,7 +141,9 @@ def test_zero_invalid_actions_in_warmup_exploration_and_greedy_play():
 def test_plain_dqn_executes_many_invalid_actions():
     """The control: the same env and budget without masks (proves the test above can fail)."""
     env = make_vec(terminate=True)
-    model = make_model(DQN, env=env, policy="MultiInputPolicy", learning_starts=100, exploration_final_eps=0.2)
+    model = make_model(
+        DQN, env=env, policy="MultiInputPolicy", learning_starts=100, exploration_final_eps=0.2
+    )
     model.learn(400)
     # random play alone picks an invalid action about half of the time (3/5 or 2/5 per state)
     assert invalid_count(env) > 100
@@ -205,8 +207,8 @@ def test_huber_and_mse_losses_differ_on_the_same_batch():
         set_linear(model.q_net_target, [0.0, 4.0, 0.0, 0.0, 0.0])
     batch = samples([[0, 1, 0, 0, 0]] * 2, rewards=[1.0, 0.25], dones=[0.0, 1.0])
     # Q(s, 0) = 0; targets 1 + 0.5·4 = 3 and 0.25; mse = (9 + 0.0625)/2 ; huber = ((3 − 0.5) + 0.5·0.0625)/2
-    assert float(mse._td_loss(batch)) == pytest.approx((9.0 + 0.0625) / 2)
-    assert float(huber._td_loss(batch)) == pytest.approx((2.5 + 0.03125) / 2)
+    assert mse._td_loss(batch).item() == pytest.approx((9.0 + 0.0625) / 2)
+    assert huber._td_loss(batch).item() == pytest.approx((2.5 + 0.03125) / 2)
 
 
 # ---------------------------------------------------------------- truncation: terminal obs in the buffer
@@ -281,7 +283,9 @@ def test_policy_aliases_and_extractor_keys():
     assert type(model.policy) is MaskedDQNPolicy
     extractor = model.q_net.features_extractor
     assert isinstance(extractor, ObsKeysExtractor) and extractor.features_dim == OBS_DIM
-    fed = make_model(policy_kwargs=dict(net_arch=[8], features_extractor_kwargs=dict(keys=("obs", "action_mask"))))
+    fed = make_model(
+        policy_kwargs=dict(net_arch=[8], features_extractor_kwargs=dict(keys=("obs", "action_mask")))
+    )
     assert fed.q_net.features_extractor.features_dim == OBS_DIM + N_ACTIONS
     with pytest.raises(ValueError, match="keys"):
         make_model(policy_kwargs=dict(features_extractor_kwargs=dict(keys=("obsx",))))
@@ -290,7 +294,10 @@ def test_policy_aliases_and_extractor_keys():
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
-        (dict(optimize_memory_usage=True, replay_buffer_kwargs=dict(handle_timeout_termination=False)), "optimize"),
+        (
+            dict(optimize_memory_usage=True, replay_buffer_kwargs=dict(handle_timeout_termination=False)),
+            "optimize",
+        ),
         (dict(n_steps=3), "n_steps=3"),
         (dict(loss="l2"), "loss='l2'"),
     ],
@@ -301,7 +308,7 @@ def test_unsupported_options_raise_clear_value_errors(kwargs, match):
 
 
 def test_non_dict_observation_space_raises():
-    with pytest.raises(ValueError, match="spaces.Dict"):
+    with pytest.raises(ValueError, match=r"spaces\.Dict"):
         MaskedSharedDQN("MaskedDQNPolicy", "CartPole-v1")
 
 

@@ -57,7 +57,9 @@ class ToyMaskedEnv(gym.Env):
 
     metadata = {"render_modes": []}  # noqa: RUF012
 
-    def __init__(self, max_steps: int = 6, terminate: bool = True, n_agents: int = 0, mask_in_obs: bool = True):
+    def __init__(
+        self, max_steps: int = 6, terminate: bool = True, n_agents: int = 0, mask_in_obs: bool = True
+    ):
         self.max_steps, self.terminate, self.n_agents = max_steps, terminate, n_agents
         self.mask_in_obs = mask_in_obs
         obs_spaces: dict[str, spaces.Space] = {"obs": spaces.Box(0.0, 1.0, (OBS_DIM,), np.float32)}
@@ -106,11 +108,19 @@ class ToyMaskedEnv(gym.Env):
             self.invalid_count += 1
         self.t += 1
         t = self.t
-        info = {"step_index": t, "rate_kbps": 100.0 * t, "even": t % 2 == 0, "sizes": [t, 2 * t], "invalid": not valid}
+        info = {
+            "step_index": t,
+            "rate_kbps": 100.0 * t,
+            "even": t % 2 == 0,
+            "sizes": [t, 2 * t],
+            "invalid": not valid,
+        }
         return self._obs(), reward, terminated, False, info
 
 
-def make_toy_env(max_steps: int = 6, terminate: bool = True, n_agents: int = 0, mask_in_obs: bool = True) -> gym.Env:
+def make_toy_env(
+    max_steps: int = 6, terminate: bool = True, n_agents: int = 0, mask_in_obs: bool = True
+) -> gym.Env:
     """``ToyMaskedEnv`` wrapped in ``TimeLimit(max_steps)`` (the truncation)."""
     return TimeLimit(ToyMaskedEnv(max_steps, terminate, n_agents, mask_in_obs), max_episode_steps=max_steps)
 

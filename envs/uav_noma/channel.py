@@ -86,20 +86,26 @@ def _check_frequency(carrier_frequency_hz: float) -> None:
 
 
 def _los_loss_db(log_d: np.ndarray, log_h: np.ndarray, fc_term_db: float, model: str) -> np.ndarray:
-    """PL_LoS from log10 d, log10 h and 20·log10 f_c[GHz]; shapes broadcast."""
-    # Table B-2, UMi-AV LoS, 22.5 m < h ≤ 300 m. Scalars are folded first: fewer passes over the links.
-    pl = (30.9 + fc_term_db) + (22.25 - 0.5 * log_h) * log_d
+    """PL_LoS from log10 d, log10 h and 20·log10 f_c[GHz]; shapes broadcast; a new array."""
+    # Table B-2, UMi-AV LoS, 22.5 m < h ≤ 300 m. Scalars are folded first and link-sized temporaries are
+    # updated in place: the link arrays are tiny, so the cost is the number of numpy calls.
+    pl = (22.25 - 0.5 * log_h) * log_d
+    pl += 30.9 + fc_term_db
     if model == "3gpp":
         # Free-space floor: binds only very close to the UAV (d < ~9 m at h = 20 m), see tests.
-        pl = np.maximum(pl, (_FSPL_CONSTANT_DB + fc_term_db) + 20.0 * log_d)
+        fspl = 20.0 * log_d
+        fspl += _FSPL_CONSTANT_DB + fc_term_db
+        pl = np.maximum(pl, fspl)
     return pl
 
 
 def _nlos_loss_db(
     log_d: np.ndarray, log_h: np.ndarray, pl_los_db: np.ndarray, fc_term_db: float
 ) -> np.ndarray:
-    """PL_NLoS = max(PL_LoS, NLoS formula), Table B-2 UMi-AV NLoS (both models, paper eq. 1)."""
-    return np.maximum(pl_los_db, (32.4 + fc_term_db) + (43.2 - 7.6 * log_h) * log_d)
+    """PL_NLoS = max(PL_LoS, NLoS formula), Table B-2 UMi-AV NLoS (both models, paper eq. 1); a new array."""
+    pl = (43.2 - 7.6 * log_h) * log_d
+    pl += 32.4 + fc_term_db
+    return np.maximum(pl_los_db, pl)
 
 
 def _log_distance(distance_m: np.ndarray) -> np.ndarray:
@@ -147,13 +153,19 @@ def _los_probability(r: np.ndarray, log_h: np.ndarray, model: str) -> np.ndarray
     # Table B-1, UMi-AV, 22.5 m < h ≤ 300 m.
     d1 = np.maximum(294.05 * log_h - 432.94, 18.0)
     p1 = 233.98 * log_h - 0.95
-    r_far = np.maximum(r, d1)  # the r > d1 branch, on inputs where it is defined (d1 ≥ 18 m > 0)
+    # The r > d1 branch, on inputs where it is defined (d1 ≥ 18 m > 0). It needs no separate r ≤ d1
+    # branch: there r_far = d1, d1/r_far = 1 exactly and both formulas give exactly 1.
+    r_far = np.maximum(r, d1)
+    ratio = d1 / r_far
     if model == "3gpp":
-        ratio = d1 / r_far
-        far = ratio + np.exp(-r_far / p1) * (1.0 - ratio)
+        p = np.exp(r_far / -p1)  # = exp(−r/p1) exactly; the sign goes on the smaller array
+        p *= 1.0 - ratio
+        p += ratio  # d1/r + exp(−r/p1)·(1 − d1/r)
     else:  # paper eq. 3 as printed: d1/r + exp((d1 − r)/p1), capped at 1
-        far = np.minimum(1.0, d1 / r_far + np.exp((d1 - r_far) / p1))
-    return np.where(r <= d1, 1.0, far)
+        p = np.exp((d1 - r_far) / p1)
+        p += ratio
+        p = np.minimum(p, 1.0)
+    return p
 
 
 def los_probability(
@@ -191,17 +203,24 @@ def expected_path_loss_db(
             f"uav_xyz_m shape {uav.shape} / user_xy_m shape {user.shape} are invalid: "
             "expected (..., U, 3) and (K, 2)"
         )
-    delta = uav[..., :, None, :2] - user[..., None, :, :]  # [..., U, K, 2]
-    r2 = np.einsum("...i,...i->...", delta, delta)  # [..., U, K] squared ground distance
+    dx = uav[..., :, None, 0] - user[..., None, :, 0]  # [..., U, K]
+    dy = uav[..., :, None, 1] - user[..., None, :, 1]
+    r2 = dx * dx
+    r2 += dy * dy  # squared ground distance
     h = uav[..., :, 2:3]  # [..., U, 1]
-    ground_m = np.sqrt(r2)
-    log_d = 0.5 * np.log10(np.maximum(r2 + h * h, _MIN_DISTANCE_M**2))  # log10 of the 3D distance
     log_h = np.log10(h)
+    log_d = np.maximum(r2 + h * h, _MIN_DISTANCE_M**2)
+    log_d = np.log10(log_d, out=log_d)
+    log_d *= 0.5  # log10 of the 3D distance
     fc_term = 20.0 * math.log10(carrier_frequency_hz / 1e9)
     pl_los = _los_loss_db(log_d, log_h, fc_term, model)
     pl_nlos = _nlos_loss_db(log_d, log_h, pl_los, fc_term)
-    p_los = _los_probability(ground_m, log_h, model)
-    return pl_nlos + p_los * (pl_los - pl_nlos)  # = P·PL_LoS + (1 − P)·PL_NLoS
+    p_los = _los_probability(np.sqrt(r2, out=r2), log_h, model)
+    # P·PL_LoS + (1 − P)·PL_NLoS = PL_NLoS + P·(PL_LoS − PL_NLoS), in place on PL_LoS
+    pl_los -= pl_nlos
+    pl_los *= p_los
+    pl_los += pl_nlos
+    return pl_los
 
 
 def mean_channel_gain(
@@ -211,7 +230,9 @@ def mean_channel_gain(
 
     Arguments as :func:`expected_path_loss_db`. Multiply by :func:`draw_fading` for g (paper eq. 5).
     """
-    return np.exp(-_DB_TO_NEPER * expected_path_loss_db(uav_xyz_m, user_xy_m, carrier_frequency_hz, model))
+    gain = expected_path_loss_db(uav_xyz_m, user_xy_m, carrier_frequency_hz, model)
+    gain *= -_DB_TO_NEPER
+    return np.exp(gain, out=gain)
 
 
 def draw_fading(rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarray:

@@ -10,13 +10,16 @@ sizes never exceed K/U and sum to K, so each is exactly K/U.
 
 from __future__ import annotations
 
+import functools
 import warnings
 from dataclasses import dataclass
 
 import numpy as np
+import sklearn
 from scipy.optimize import linear_sum_assignment
 from sklearn.cluster import KMeans
 from sklearn.exceptions import ConvergenceWarning
+from threadpoolctl import ThreadpoolController  # a scikit-learn dependency
 
 __all__ = ["Clustering", "cluster_users"]
 
@@ -68,7 +71,14 @@ def cluster_users(
     points = np.concatenate([users, uavs])
     weights = np.concatenate([np.ones(K), np.full(U, float(uav_weight))])
     kmeans = KMeans(n_clusters=U, n_init=int(n_init), random_state=int(seed))
-    with warnings.catch_warnings():
+    # One OpenMP thread: on K + U ≤ a few hundred points the fit is one chunk anyway (same result), and
+    # with a busy CPU the idle threads' spin-waits cost ~10 ms per Lloyd run instead of ~0.1 ms. The
+    # inputs are checked above, so sklearn's own re-validation (~10 % of a fit this small) is skipped.
+    with (
+        _openmp_controller().limit(limits=1, user_api="openmp"),
+        sklearn.config_context(assume_finite=True, skip_parameter_validation=True),
+        warnings.catch_warnings(),
+    ):
         # Fewer distinct points than U (all users at the CCC at t = 0 and UAVs stacked): sklearn warns and
         # returns duplicate centroids, which the matching and the repair handle.
         warnings.simplefilter("ignore", ConvergenceWarning)
@@ -88,6 +98,12 @@ def cluster_users(
         centroids_xy_m=centroids,
         sizes=np.bincount(serving, minlength=U),
     )
+
+
+@functools.cache
+def _openmp_controller() -> ThreadpoolController:
+    """Built once: scanning the loaded libraries costs ~1 ms, ``limit`` on the result ~10 µs."""
+    return ThreadpoolController()
 
 
 def _repair_capacity(

@@ -112,7 +112,7 @@ class ScenarioConfig:
     """Seed of the street map and debris; ``None``: drawn from the env's first reset seed."""
 
     # --- reward and observation (DESIGN §7, §8) ---
-    reward_scale: float = 0.01
+    reward_scale: float = 0.1
     """Reward = reward_scale · R(t)[kb/s] / 2^λ."""
     observe_agent_index: bool = False
     """Add a ``"agent"`` key (Discrete(U)) to the observation: the acting UAV (independent-DQN baseline)."""
@@ -173,7 +173,11 @@ class ScenarioConfig:
         if self.flight_dims not in (2, 3):
             _fail("flight_dims", self.flight_dims, "2 or 3")
         if not self.min_altitude_m <= self.fixed_altitude_m <= self.max_altitude_m:
-            _fail("fixed_altitude_m", self.fixed_altitude_m, f"in [{self.min_altitude_m}, {self.max_altitude_m}]")
+            _fail(
+                "fixed_altitude_m",
+                self.fixed_altitude_m,
+                f"in [{self.min_altitude_m}, {self.max_altitude_m}]",
+            )
         lo, hi = _pair(self, "uav_init_altitude_m")
         if not self.min_altitude_m <= lo <= hi <= self.max_altitude_m:
             _fail(
@@ -197,7 +201,11 @@ class ScenarioConfig:
         if self.map_seed is not None and (not isinstance(self.map_seed, int) or self.map_seed < 0):
             _fail("map_seed", self.map_seed, "a non-negative int or None")
         if self.uav_init_radius_m > self.area_size_m / 2:
-            _fail("uav_init_radius_m", self.uav_init_radius_m, f"at most area_size_m / 2 = {self.area_size_m / 2}")
+            _fail(
+                "uav_init_radius_m",
+                self.uav_init_radius_m,
+                f"at most area_size_m / 2 = {self.area_size_m / 2}",
+            )
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -206,7 +214,9 @@ class ScenarioConfig:
         return tuple(f.name for f in dataclasses.fields(cls))
 
     @classmethod
-    def from_mapping(cls, values: Mapping[str, Any] | ScenarioConfig | None = None, **overrides: Any) -> ScenarioConfig:
+    def from_mapping(
+        cls, values: Mapping[str, Any] | ScenarioConfig | None = None, **overrides: Any
+    ) -> ScenarioConfig:
         """Build a config from a mapping (e.g. YAML ``env_kwargs``) plus keyword overrides.
 
         :raises ValueError: on an unknown key (naming the nearest valid one) or an impossible value.
@@ -264,7 +274,12 @@ def _check_int(cfg: ScenarioConfig, name: str, minimum: int) -> None:
 
 def _check_positive(cfg: ScenarioConfig, name: str) -> None:
     value = getattr(cfg, name)
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) or value <= 0:
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, int | float)
+        or not math.isfinite(value)
+        or value <= 0
+    ):
         _fail(name, value, "a finite number > 0")
 
 

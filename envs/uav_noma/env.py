@@ -28,21 +28,51 @@ v0: initial version.
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from envs.uav_noma.actions import ActionTable, allowed_moves, apply_move
+from envs.uav_noma.actions import HOVER, MOVES, ActionTable, allowed_moves, apply_move
 from envs.uav_noma.channel import draw_fading, mean_channel_gain
 from envs.uav_noma.clustering import cluster_users
 from envs.uav_noma.config import ScenarioConfig
 from envs.uav_noma.mobility import StreetMap, draw_destinations, make_street_map, plan_routes, positions_at
-from envs.uav_noma.observation import abstract_state, serving_snr_db
-from envs.uav_noma.reward import LinkState, candidate_rates_bps, qos_penalty_exponent, rates_bps, reward
+from envs.uav_noma.noma import acting_uav_rates_bps
+from envs.uav_noma.observation import csi_of_snr, snr_db_of_gain, state_of_csi
+from envs.uav_noma.reward import LinkState, qos_penalty_exponent, reward
 
 _SEED_SPAN = 2**31 - 1
+_ALL_MOVES = np.arange(len(MOVES))
+
+
+@dataclass(frozen=True, eq=False)
+class _TurnActions:
+    """The acting UAV's valid actions, decoded once per turn (arrays read-only)."""
+
+    mask: np.ndarray  # (A,) bool, the true mask
+    row_of: np.ndarray  # (A,) int, row of each action in the arrays below, −1 if invalid
+    move: np.ndarray  # (n,) int, move of each valid action (ascending action index)
+    level_fraction: np.ndarray  # (n,) float
+    split_ratio: np.ndarray  # (n,) float
+
+    @classmethod
+    def of(cls, table: ActionTable, mask: np.ndarray) -> _TurnActions:
+        actions = np.flatnonzero(mask)
+        row_of = np.full(table.n_actions, -1)
+        row_of[actions] = np.arange(actions.size)
+        arrays = (
+            mask,
+            row_of,
+            table.move[actions],
+            table.level_fraction[actions],
+            table.split_ratio[actions],
+        )
+        for value in arrays:
+            value.setflags(write=False)
+        return cls(*arrays)
 
 
 class SimulatorView:
@@ -130,6 +160,14 @@ class UAVNomaEnv(gym.Env):
         self.observation_space = spaces.Dict(obs_spaces)
         self.action_space = spaces.Discrete(self.table.n_actions)
         self.sim = SimulatorView(self)
+        # Derived constants, read on every turn (the config computes them from dB on each access).
+        self._max_power_w = cfg.max_tx_power_w
+        self._noise_w = cfg.noise_power_w
+        self._span_m = np.where(self._upper_m > self._lower_m, self._upper_m - self._lower_m, 1.0)
+        # Without out-of-box masking or 2D flight the valid actions are a whole block: decode each once.
+        self._mask_is_block = not (cfg.mask_out_of_box or cfg.flight_dims == 2)
+        self._block_actions = [_TurnActions.of(self.table, m) for m in self.table.block_masks]
+        self._size_one_hot = np.eye(cfg.capacity + 1, dtype=np.float32)
         self._street_map: StreetMap | None = None
         self._destination_cells: np.ndarray | None = None
         self._step_index = 0
@@ -165,31 +203,29 @@ class UAVNomaEnv(gym.Env):
         self._throughput_bit = 0.0
         self._recluster()
         self._new_time_step_channel()
+        self._start_turn()
         return self._observation(), {"t": 0.0, "uav": 0, "cluster_sizes": self._sizes.copy()}
 
     def step(self, action: int) -> tuple[dict, float, bool, bool, dict]:
-        cfg, table = self.cfg, self.table
+        cfg = self.cfg
         a = int(action)
-        if not 0 <= a < table.n_actions:
-            raise ValueError(f"action={action!r} is invalid: expected an int in [0, {table.n_actions})")
-        u = self._turn
-        true_mask = self._true_mask()
-        valid = bool(true_mask[a])
-        before = self.sim.links()  # arrays are replaced below, never mutated in place
-        xyz = self._uav_xyz.copy()
-        xyz[u] = apply_move(xyz[u], table.move[a], cfg.uav_step_m, self._lower_m, self._upper_m)
-        self._uav_xyz = xyz
-        if valid and self._sizes[u] > 0:  # an invalid index keeps the previous gear (DESIGN §6)
-            self._level = self._level.copy()
-            self._ratio = self._ratio.copy()
-            self._level[u], self._ratio[u] = table.level_fraction[a], table.split_ratio[a]
-        self._update_uav_links(u)
-        rates = rates_bps(cfg, self.sim.links())
-        candidates = None
-        if valid and np.any(rates < cfg.qos_rate_bps):  # scoring is only needed when QoS fails
-            candidates = candidate_rates_bps(
-                cfg, table, before, u, np.flatnonzero(true_mask), self._lower_m, self._upper_m
-            )
+        if not 0 <= a < self.table.n_actions:
+            raise ValueError(f"action={action!r} is invalid: expected an int in [0, {self.table.n_actions})")
+        u, turn = self._turn, self._turn_actions
+        row = int(turn.row_of[a])
+        valid = row >= 0
+        uav_gain = self._moved_gain[u]  # [7, K] g_{u,·} at each move's position, fixed within the time step
+        if valid:
+            # Score every valid action from the state before the move (the λ rule, DESIGN §8). The executed
+            # action is one of them, so its rates are a row of the same batch.
+            candidates = self._acting_uav_rates(u, uav_gain[turn.move], turn.level_fraction, turn.split_ratio)
+            rates = candidates[row]
+        else:  # an invalid index keeps the previous gear (DESIGN §6)
+            candidates = None
+            rates = self._acting_uav_rates(
+                u, uav_gain[self.table.move[a : a + 1]], self._level[u : u + 1], self._ratio[u : u + 1]
+            )[0]
+        self._move_uav(u, int(self.table.move[a]), a if valid else None)
         penalty = 1 if not valid else qos_penalty_exponent(rates, cfg.qos_rate_bps, candidates)
         sum_rate = float(rates.sum())
         r = reward(sum_rate, penalty, cfg.reward_scale)
@@ -215,6 +251,7 @@ class UAVNomaEnv(gym.Env):
         else:
             self._turn = u + 1
         info["throughput_mb"] = self._throughput_bit / 1e6
+        self._start_turn()
         return self._observation(), r, terminated, False, info
 
     def action_masks(self) -> np.ndarray:
@@ -266,36 +303,91 @@ class UAVNomaEnv(gym.Env):
         )
         self._serving = np.asarray(result.serving)
         self._sizes = np.bincount(self._serving, minlength=cfg.n_uavs)
+        self._own_link = self._serving * cfg.n_users + np.arange(cfg.n_users)  # flat index of g_{u(k),k}
+        self._is_member = self._serving == np.arange(cfg.n_uavs)[:, None]  # [U, K] user k served by UAV u
 
     def _new_time_step_channel(self) -> None:
-        """Block fading: one |H|² draw per link per time step, shared by state, order and rate (§4)."""
+        """Block fading: one |H|² draw per link per time step, shared by state, order and rate (§4).
+
+        A UAV moves only on its own turn, so its 7 reachable positions are known now: their links are
+        computed here in one batched call, for the candidate scoring and the executed move alike.
+        """
         cfg = self.cfg
         shape = (cfg.n_uavs, cfg.n_users)
         self._fading = draw_fading(self.np_random, shape) if cfg.fading else np.ones(shape)
-        self._mean_gain = mean_channel_gain(self._uav_xyz, self._user_xy, cfg.carrier_frequency_hz, cfg.channel)
-        self._gain = self._fading * self._mean_gain
+        # [U, 7, ·]: each UAV after each move (the UAV positions broadcast against the 7 moves)
+        xyz = self._uav_xyz[:, None, :]
+        self._moved_xyz = apply_move(xyz, _ALL_MOVES, cfg.uav_step_m, self._lower_m, self._upper_m)
+        self._moved_mean_gain = mean_channel_gain(
+            self._moved_xyz, self._user_xy, cfg.carrier_frequency_hz, cfg.channel
+        )
+        self._moved_gain = self._fading[:, None, :] * self._moved_mean_gain
+        self._mean_gain = self._moved_mean_gain[:, HOVER].copy()  # hover = where the UAVs are now
+        self._gain = self._moved_gain[:, HOVER].copy()
+        # The CSI features of the observation (serving-link SNR) per move, so a move just picks its row.
+        snr = snr_db_of_gain(self._moved_gain, self._max_power_w, self._noise_w)
+        self._moved_csi = csi_of_snr(snr, cfg.csi_range_db)  # [U, 7, K], meaningful where u serves k
+        self._csi = self._moved_csi[:, HOVER].take(self._own_link)  # [K]
 
-    def _update_uav_links(self, u: int) -> None:
-        """Only the acting UAV moved: recompute its row of the link arrays."""
+    def _move_uav(self, u: int, move: int, action: int | None) -> None:
+        """UAV u takes ``move`` (and the gear of ``action`` unless it is ``None``): its row of the links.
+
+        Arrays are replaced, never mutated in place, so views handed out earlier keep the old state.
+        """
+        xyz = self._uav_xyz.copy()
+        xyz[u] = self._moved_xyz[u, move]
+        self._uav_xyz = xyz
+        mean_gain = self._mean_gain.copy()
+        mean_gain[u] = self._moved_mean_gain[u, move]
+        self._mean_gain = mean_gain
+        gain = self._gain.copy()
+        gain[u] = self._moved_gain[u, move]
+        self._gain = gain
+        self._csi = np.where(self._is_member[u], self._moved_csi[u, move], self._csi)
+        if action is not None and self._sizes[u] > 0:  # an empty cluster keeps its (unused) gear
+            self._level = self._level.copy()
+            self._ratio = self._ratio.copy()
+            self._level[u], self._ratio[u] = self.table.level_fraction[action], self.table.split_ratio[action]
+
+    def _acting_uav_rates(
+        self, u: int, uav_gain: np.ndarray, level_fraction: np.ndarray, split_ratio: np.ndarray
+    ) -> np.ndarray:
+        """Rates (n, K) if UAV u had links ``uav_gain`` (n, K) and these gears, the rest as now."""
         cfg = self.cfg
-        row = mean_channel_gain(self._uav_xyz[u : u + 1], self._user_xy, cfg.carrier_frequency_hz, cfg.channel)
-        self._mean_gain = self._mean_gain.copy()
-        self._mean_gain[u] = row[0]
-        self._gain = self._gain.copy()
-        self._gain[u] = self._fading[u] * row[0]
+        return acting_uav_rates_bps(
+            cfg.access,
+            self._gain,
+            self._serving,
+            self._level,
+            self._ratio,
+            u,
+            uav_gain,
+            level_fraction,
+            split_ratio,
+            self._max_power_w,
+            self._noise_w,
+            cfg.bandwidth_hz,
+        )
+
+    def _start_turn(self) -> None:
+        """Decode the acting UAV's valid actions once: its block, minus disallowed moves."""
+        cfg, u = self.cfg, self._turn
+        n = self._sizes[u]
+        if self._mask_is_block:
+            self._turn_actions = self._block_actions[n]
+            return
+        moves_ok = allowed_moves(
+            self._uav_xyz[u], cfg.uav_step_m, self._lower_m, self._upper_m, cfg.flight_dims
+        )
+        if not cfg.mask_out_of_box:  # 2D only: out-of-box xy moves still become hover
+            moves_ok = moves_ok | _horizontal_moves()
+        self._turn_actions = _TurnActions.of(
+            self.table, self.table.block_masks[n] & moves_ok[self.table.move]
+        )
 
     def _true_mask(self) -> np.ndarray:
-        """The acting UAV's block, minus disallowed moves (out-of-box option, 2D)."""
-        cfg, u = self.cfg, self._turn
-        mask = self.table.block_masks[self._sizes[u]]
-        if cfg.mask_out_of_box or cfg.flight_dims == 2:
-            moves_ok = allowed_moves(
-                self._uav_xyz[u], cfg.uav_step_m, self._lower_m, self._upper_m, cfg.flight_dims
-            )
-            if not cfg.mask_out_of_box:  # 2D only: out-of-box xy moves still become hover
-                moves_ok = moves_ok | _horizontal_moves()
-            mask = mask & moves_ok[self.table.move]
-        return mask
+        """The acting UAV's block, minus disallowed moves (out-of-box option, 2D); read-only."""
+        return self._turn_actions.mask
 
     def _exposed_mask(self) -> np.ndarray:
         if self.cfg.action_masking:
@@ -304,11 +396,10 @@ class UAVNomaEnv(gym.Env):
 
     def _observation(self) -> dict[str, np.ndarray]:
         cfg, u = self.cfg, self._turn
-        snr = serving_snr_db(self._gain, self._serving, cfg.max_tx_power_w, cfg.noise_power_w)
-        state = abstract_state(u, self._uav_xyz, snr, self._serving, self._lower_m, self._upper_m, cfg.csi_range_db)
+        state = state_of_csi(u, self._uav_xyz, self._csi, self._serving, self._lower_m, self._span_m)
         extras = []
         if cfg.observe_cluster_size:
-            extras.append(np.eye(cfg.capacity + 1, dtype=np.float32)[self._sizes[u]])
+            extras.append(self._size_one_hot[self._sizes[u]])
         if cfg.observe_time_to_go:
             extras.append(np.array([1.0 - self._step_index / cfg.n_steps], dtype=np.float32))
         if extras:

@@ -18,6 +18,10 @@ Pairwise comparisons are made only between users of one cluster: every user is l
 cluster mates in a (M, K) table (M = largest cluster − 1), built once per association and cached. This
 is the (K, K) same-cluster-mask comparison with the masked-out pairs never computed: for K = 50 users
 in clusters of ≤ 5 it compares 4·50 pairs instead of 50·50.
+
+Inside, per-user arrays are laid out users first, the batch flattened last: (K, B), and the mate tables
+(M, K, B). Gathers of users and sums over mates or cluster members then run over the leading axis,
+numpy's fast path; on the env's tiny arrays that halves the cost of the slowest steps.
 """
 
 from __future__ import annotations
@@ -42,13 +46,14 @@ class _Clusters:
     users: np.ndarray  # (K,) intp, arange(K)
     sizes: np.ndarray  # (U,) intp, |C_u|
     active: np.ndarray  # (U,) float, 1.0 where |C_u| > 0 (an empty cluster transmits 0 W)
-    members: np.ndarray  # (U, K) float one-hot, members[u, k] = v_{u,k}
-    members_t: np.ndarray  # (K, U) its transpose, contiguous (``x @ members_t`` sums per cluster)
+    own_link: np.ndarray  # (K,) intp, flat index u(k)·K + k of each serving link in a (U, K) array
+    members: np.ndarray  # (U, K) float one-hot, members[u, k] = v_{u,k} (``members @ x`` sums per cluster)
+    is_member: np.ndarray  # (U, K, 1) bool, the same as a mask, one column per batch
     others: np.ndarray  # (U, K) float, 1 − members: the links that interfere
-    size_of_user: np.ndarray  # (K,) float, |C_{u(k)}|
+    size_of_user: np.ndarray  # (K, 1) float, |C_{u(k)}|
     mates: np.ndarray  # (M, K) intp, the cluster mates of user k (k itself in unused slots)
-    mate_valid: np.ndarray  # (M, K) bool, slot holds a real mate
-    mate_lower: np.ndarray  # (M, K) bool, real mate with a lower index (it is decoded first on a tie)
+    mate_valid: np.ndarray  # (M, K, 1) bool, slot holds a real mate
+    mate_lower: np.ndarray  # (M, K, 1) bool, real mate with a lower index (it is decoded first on a tie)
 
 
 def _build_clusters(serving: np.ndarray, n_uavs: int) -> _Clusters:
@@ -75,13 +80,14 @@ def _build_clusters(serving: np.ndarray, n_uavs: int) -> _Clusters:
         "users": users,
         "sizes": sizes,
         "active": (sizes > 0).astype(float),
+        "own_link": serving * n_users + users,
         "members": members,
-        "members_t": np.ascontiguousarray(members.T),
+        "is_member": (members > 0)[:, :, None],
         "others": 1.0 - members,
-        "size_of_user": sizes[serving].astype(float),
+        "size_of_user": sizes[serving].astype(float)[:, None],
         "mates": mates,
-        "mate_valid": valid,
-        "mate_lower": valid & (member < position),
+        "mate_valid": valid[:, :, None],
+        "mate_lower": (valid & (member < position))[:, :, None],
     }
     for value in arrays.values():
         value.setflags(write=False)
@@ -116,10 +122,23 @@ def _check_positive(name: str, value: float) -> None:
 
 
 # ---------------------------------------------------------------------- building blocks (no validation)
+def _users_first(x: np.ndarray, batch_shape: tuple[int, ...]) -> np.ndarray:
+    """(..., N) broadcast to ``batch_shape`` + (N,), returned as a contiguous (N, B) array."""
+    n = x.shape[-1]
+    if x.shape[:-1] != batch_shape:
+        x = np.broadcast_to(x, (*batch_shape, n))
+    return np.ascontiguousarray(x.reshape(-1, n).T)
+
+
+def _batch_first(y: np.ndarray, batch_shape: tuple[int, ...]) -> np.ndarray:
+    """Inverse of :func:`_users_first`: (N, B) → ``batch_shape`` + (N,)."""
+    return y.T.reshape(*batch_shape, y.shape[0])
+
+
 def _own_and_interference(
     gain: np.ndarray, uav_power_w: np.ndarray, cl: _Clusters
 ) -> tuple[np.ndarray, np.ndarray]:
-    """g_{u(k),k} and Σ_{s≠u(k)} P^s g_{s,k}, both (..., K)."""
+    """g_{u(k),k} and Σ_{s≠u(k)} P^s g_{s,k}, both (..., K) (batch first, as the inputs)."""
     own = gain[..., cl.serving, cl.users]  # [..., K]
     # Mask the serving links out before summing (exact; subtracting them from the total would cancel).
     inter = (uav_power_w[..., None, :] @ (gain * cl.others))[..., 0, :]  # [..., K]
@@ -127,24 +146,30 @@ def _own_and_interference(
 
 
 def _weaker_mates(equivalent_gain: np.ndarray, cl: _Clusters) -> np.ndarray:
-    """(..., M, K) bool: mate slot j of user k is decoded before k (lower G, or equal G and lower index)."""
-    g_mate = equivalent_gain[..., cl.mates]  # [..., M, K]
-    g_user = equivalent_gain[..., None, :]  # [..., 1, K]
+    """(M, K, B) bool: mate slot j of user k is decoded before k (lower G, or equal G and lower index).
+
+    :param equivalent_gain: G, (K, B).
+    """
+    g_mate = equivalent_gain[cl.mates]  # [M, K, B]
     # Unused slots point at k itself: G == G there but mate_lower is False, so they never count.
-    return (g_mate < g_user) | ((g_mate == g_user) & cl.mate_lower)
+    return (g_mate < equivalent_gain) | ((g_mate == equivalent_gain) & cl.mate_lower)
 
 
-def _rank_from_weaker(weaker: np.ndarray) -> np.ndarray:
-    return weaker.sum(axis=-2, dtype=np.intp)  # [..., K] number of weaker users in the cluster
+def _rank_from_weaker(weaker: np.ndarray, dtype: type = np.intp) -> np.ndarray:
+    return weaker.sum(axis=0, dtype=dtype)  # [K, B] number of weaker users in the cluster
 
 
-def _split(rank: np.ndarray, uav_power_w: np.ndarray, split_ratio: np.ndarray, cl: _Clusters) -> np.ndarray:
-    """P_k = P^u·ρ_u^rank / Σ_{i∈C_u} ρ_u^rank_i, shape (..., K)."""
-    weight = np.power(split_ratio[..., cl.serving], rank)  # [..., K] ρ^j, j = rank (weakest gets most)
-    total = weight @ cl.members_t  # [..., U] Σ ρ^j over each cluster
+def _split(rank: np.ndarray, uav_power_w: np.ndarray, user_ratio: np.ndarray, cl: _Clusters) -> np.ndarray:
+    """P_k = P^u·ρ_u^rank / Σ_{i∈C_u} ρ_u^rank_i, shape (K, B).
+
+    :param rank: (K, B). :param uav_power_w: P^u, (U, B). :param user_ratio: ρ_{u(k)} per user, (K, B).
+    """
+    weight = np.power(user_ratio, rank)  # [K, B] ρ^j, j = rank (weakest gets most)
+    total = cl.members @ weight  # [U, B] Σ ρ^j over each cluster
     # Guard: ranks from decoding_rank include 0 in every cluster, so the total is ≥ 1; tiny keeps 0/0 away.
-    scale = uav_power_w / np.maximum(total, np.finfo(float).tiny)  # [..., U]
-    return weight * scale[..., cl.serving]
+    scale = np.divide(uav_power_w, np.maximum(total, np.finfo(float).tiny, out=total), out=total)  # [U, B]
+    weight *= scale[cl.serving]
+    return weight
 
 
 def _rates(
@@ -156,16 +181,36 @@ def _rates(
     cl: _Clusters,
     bandwidth_hz: float,
 ) -> np.ndarray:
-    """R_k = B_k·log2(1 + SINR_k) in bit/s, (..., K). ``inter_noise`` ≥ N > 0, so nothing divides by 0."""
+    """R_k = B_k·log2(1 + SINR_k) in bit/s, (K, B). ``inter_noise`` ≥ N > 0, so nothing divides by 0."""
     if access == "noma":
-        stronger = cl.mate_valid > weaker  # [..., M, K] real mate and not weaker → not cancelled
-        intra = np.einsum("...jk,...jk->...k", stronger, user_power_w[..., cl.mates])  # Σ_{i stronger} P_i
-        sinr = user_power_w * own / (own * intra + inter_noise)  # the victim's own gain on the intra term
-        return np.log1p(sinr) * (bandwidth_hz * _INV_LN2)
+        stronger = cl.mate_valid > weaker  # [M, K, B] real mate and not weaker → not cancelled
+        intra = np.einsum("jkb,jkb->kb", stronger, user_power_w[cl.mates])  # Σ_{i stronger} P_i
+        intra *= own  # the victim's own gain on the intra term
+        intra += inter_noise
+        sinr = np.divide(user_power_w * own, intra, out=intra)
+        rate = np.log1p(sinr, out=sinr)
+        rate *= bandwidth_hz * _INV_LN2
+        return rate
     # OMA/FDMA: B/|C_u| each, noise and interference power scale with the sub-band.
     n = cl.size_of_user
     sinr = n * user_power_w * own / inter_noise
     return np.log1p(sinr) * (bandwidth_hz * _INV_LN2 / n)
+
+
+def _rates_from_gears(
+    access: str,
+    own: np.ndarray,
+    inter_noise: np.ndarray,
+    uav_power_w: np.ndarray,
+    user_ratio: np.ndarray,
+    cl: _Clusters,
+    bandwidth_hz: float,
+) -> np.ndarray:
+    """G → SIC rank → geometric split → rates; every array users first: (K, B), ``uav_power_w`` (U, B)."""
+    weaker = _weaker_mates(own / inter_noise, cl)  # [M, K, B]
+    # A float rank: ρ**rank is the same number, and numpy's float power loop skips a cast.
+    user_power = _split(_rank_from_weaker(weaker, float), uav_power_w, user_ratio, cl)
+    return _rates(access, own, inter_noise, user_power, weaker, cl, bandwidth_hz)
 
 
 # ---------------------------------------------------------------------- public API
@@ -206,7 +251,9 @@ def decoding_rank(equivalent_gain: np.ndarray, serving: np.ndarray) -> np.ndarra
     """
     s = np.asarray(serving)
     cl = _clusters(s, int(s.max(initial=-1)) + 1)
-    return _rank_from_weaker(_weaker_mates(np.asarray(equivalent_gain, dtype=float), cl))
+    g = np.asarray(equivalent_gain, dtype=float)
+    batch = g.shape[:-1]
+    return _batch_first(_rank_from_weaker(_weaker_mates(_users_first(g, batch), cl)), batch)
 
 
 def split_power(
@@ -222,7 +269,13 @@ def split_power(
     """
     uav_power_w = np.asarray(uav_power_w, dtype=float)
     cl = _clusters(serving, uav_power_w.shape[-1])
-    return _split(np.asarray(rank), uav_power_w, np.asarray(split_ratio, dtype=float), cl)
+    rank = np.asarray(rank)
+    user_ratio = np.asarray(split_ratio, dtype=float)[..., cl.serving]  # [..., K]
+    batch = np.broadcast_shapes(rank.shape[:-1], uav_power_w.shape[:-1], user_ratio.shape[:-1])
+    user_power = _split(
+        _users_first(rank, batch), _users_first(uav_power_w, batch), _users_first(user_ratio, batch), cl
+    )
+    return _batch_first(user_power, batch)
 
 
 def _rates_from_user_power(
@@ -239,11 +292,13 @@ def _rates_from_user_power(
     cl = _clusters(serving, gain.shape[-2] if gain.ndim >= 2 else 0)
     gain = _as_gain(gain, cl)
     user_power_w = np.asarray(user_power_w, dtype=float)
-    uav_power = user_power_w @ cl.members_t  # [..., U] P^s = Σ of its users' powers (eq. 9)
+    uav_power = user_power_w @ cl.members.T  # [..., U] P^s = Σ of its users' powers (eq. 9)
     own, inter = _own_and_interference(gain, uav_power, cl)
-    inter_noise = inter + noise_w
+    batch = np.broadcast_shapes(own.shape[:-1], inter.shape[:-1])
+    own, inter_noise = _users_first(own, batch), _users_first(inter + noise_w, batch)
     weaker = _weaker_mates(own / inter_noise, cl) if access == "noma" else None
-    return _rates(access, own, inter_noise, user_power_w, weaker, cl, bandwidth_hz)
+    rates = _rates(access, own, inter_noise, _users_first(user_power_w, batch), weaker, cl, bandwidth_hz)
+    return _batch_first(rates, batch)
 
 
 def noma_rates_bps(
@@ -303,7 +358,80 @@ def user_rates_bps(
     gain = _as_gain(gain, cl)
     uav_power = np.asarray(level_fraction, dtype=float) * (max_power_w * cl.active)  # [..., U]
     own, inter = _own_and_interference(gain, uav_power, cl)  # [..., K] each
-    inter_noise = np.add(inter, noise_w, out=inter)
-    weaker = _weaker_mates(own / inter_noise, cl)  # [..., M, K]
-    user_power = _split(_rank_from_weaker(weaker), uav_power, np.asarray(split_ratio, dtype=float), cl)
-    return _rates(access, own, inter_noise, user_power, weaker, cl, bandwidth_hz)
+    user_ratio = np.asarray(split_ratio, dtype=float)[..., cl.serving]  # [..., K] ρ of each user's UAV
+    batch = np.broadcast_shapes(own.shape[:-1], inter.shape[:-1], user_ratio.shape[:-1])
+    rates = _rates_from_gears(
+        access,
+        _users_first(own, batch),
+        _users_first(inter + noise_w, batch),
+        _users_first(uav_power, batch),
+        _users_first(user_ratio, batch),
+        cl,
+        bandwidth_hz,
+    )
+    return _batch_first(rates, batch)
+
+
+def acting_uav_rates_bps(
+    access: str,
+    gain: np.ndarray,
+    serving: np.ndarray,
+    level_fraction: np.ndarray,
+    split_ratio: np.ndarray,
+    acting_uav: int,
+    uav_gain: np.ndarray,
+    uav_level_fraction: np.ndarray,
+    uav_split_ratio: np.ndarray,
+    max_power_w: float,
+    noise_w: float,
+    bandwidth_hz: float,
+) -> np.ndarray:
+    """:func:`user_rates_bps` for n variants of one UAV's links and gear, the rest of the network fixed.
+
+    Variant i replaces row ``acting_uav`` of ``gain`` by ``uav_gain[i]`` and that UAV's gear by
+    (``uav_level_fraction[i]``, ``uav_split_ratio[i]``): the candidate actions of the acting UAV (DESIGN §8)
+    or the move it executes. Equal to :func:`user_rates_bps` on the (n, U, K) batch up to float rounding
+    (sums are taken in another order), but O(n·K) instead of O(n·U·K): the interference of the other
+    UAVs is summed once, and only the acting UAV's term varies.
+
+    :param gain: g (U, K), the shared state. :param serving: (K,) UAV index per user.
+    :param level_fraction: ℓ_s (U,). :param split_ratio: ρ_s (U,). The acting UAV's entries are unused.
+    :param acting_uav: u, the UAV whose row and gear vary.
+    :param uav_gain: g_{u,·} per variant, (n, K). :param uav_level_fraction: ℓ_u per variant, (n,).
+    :param uav_split_ratio: ρ_u per variant, (n,).
+    :param max_power_w: P_max (W). :param noise_w: N (W), > 0. :param bandwidth_hz: B (Hz), > 0.
+    :return: R_k (bit/s), shape (n, K).
+    """
+    if access not in ACCESS_SCHEMES:
+        raise ValueError(f"access={access!r} is invalid: expected one of {ACCESS_SCHEMES}")
+    _check_positive("noise_w", noise_w)
+    _check_positive("bandwidth_hz", bandwidth_hz)
+    gain = np.asarray(gain, dtype=float)
+    if gain.ndim != 2:
+        raise ValueError(f"gain shape {gain.shape} is invalid: expected (U, K)")
+    cl = _clusters(serving, gain.shape[0])
+    gain = _as_gain(gain, cl)
+    n_uavs, n_users = gain.shape
+    u = int(acting_uav)
+    if not 0 <= u < n_uavs:
+        raise ValueError(f"acting_uav={acting_uav!r} is invalid: expected an index in [0, {n_uavs})")
+    uav_gain = np.asarray(uav_gain, dtype=float)
+    if uav_gain.ndim != 2 or uav_gain.shape[1] != n_users:
+        raise ValueError(f"uav_gain shape {uav_gain.shape} is invalid: expected (n, K) with K = {n_users}")
+    split_ratio = np.asarray(split_ratio, dtype=float)
+    power = np.asarray(level_fraction, dtype=float) * (max_power_w * cl.active)  # [U]
+    power[u] = 0.0
+    # Every user's interference plus noise from the UAVs other than u, shared by all variants.
+    rest = power @ (gain * cl.others)  # [K]
+    rest += noise_w
+    uav_power = np.empty((n_uavs, uav_gain.shape[0]))  # [U, n] P^s of each variant: only row u varies
+    uav_power[:] = power[:, None]
+    uav_power[u] = np.asarray(uav_level_fraction, dtype=float) * (max_power_w * cl.active[u])
+    g_u = np.ascontiguousarray(uav_gain.T)  # [K, n]
+    in_cluster = cl.is_member[u]  # [K, 1] users served by u: their own gain varies, u does not interfere
+    own = np.where(in_cluster, g_u, gain.take(cl.own_link)[:, None])  # [K, n]
+    inter_noise = g_u * (cl.others[u][:, None] * uav_power[u])  # u's interference on the other clusters
+    inter_noise += rest[:, None]
+    uav_ratio = np.asarray(uav_split_ratio, dtype=float)
+    user_ratio = np.where(in_cluster, uav_ratio, split_ratio[cl.serving][:, None])  # [K, n]
+    return _rates_from_gears(access, own, inter_noise, uav_power, user_ratio, cl, bandwidth_hz).T

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 
@@ -12,8 +14,18 @@ def serving_snr_db(gain: np.ndarray, serving: np.ndarray, max_power_w: float, no
     :param serving: serving UAV of each user, shape (K,).
     :return: shape (K,), dB. Power-independent on purpose: the CSI describes the channel, not the action.
     """
-    g = gain[serving, np.arange(serving.shape[0])]
-    return 10.0 * np.log10(np.maximum(max_power_w * g / noise_w, 1e-30))
+    return snr_db_of_gain(gain[serving, np.arange(serving.shape[0])], max_power_w, noise_w)
+
+
+def snr_db_of_gain(serving_gain: np.ndarray, max_power_w: float, noise_w: float) -> np.ndarray:
+    """P_max·g/N in dB for serving-link gains g already picked out, any shape."""
+    return 10.0 * np.log10(np.maximum(max_power_w * serving_gain / noise_w, 1e-30))
+
+
+def csi_of_snr(snr_db: np.ndarray, csi_range_db: tuple[float, float]) -> np.ndarray:
+    """CSI feature: the SNR (dB) mapped from ``csi_range_db`` to [0, 1] and clipped, any shape."""
+    lo, hi = csi_range_db
+    return np.minimum(np.maximum((snr_db - lo) / (hi - lo), 0.0), 1.0)  # = np.clip, in fewer calls
 
 
 def abstract_state(
@@ -35,14 +47,40 @@ def abstract_state(
     :param snr_db: serving-link SNR per user, shape (K,), dB.
     :param lower_m, upper_m: box corners (3,), m; a zero-width axis (2D flight) scales to 0.
     """
-    n_uavs = uav_xyz_m.shape[0]
     span = np.where(upper_m > lower_m, upper_m - lower_m, 1.0)
-    pos = (uav_xyz_m - lower_m) / span  # [U, 3]
-    uav_order = np.r_[acting_uav, np.delete(np.arange(n_uavs), acting_uav)]
-    lo, hi = csi_range_db
-    csi = np.clip((snr_db - lo) / (hi - lo), 0.0, 1.0)  # [K]
+    return state_of_csi(acting_uav, uav_xyz_m, csi_of_snr(snr_db, csi_range_db), serving, lower_m, span)
+
+
+def state_of_csi(
+    acting_uav: int,
+    uav_xyz_m: np.ndarray,
+    csi: np.ndarray,
+    serving: np.ndarray,
+    lower_m: np.ndarray,
+    span_m: np.ndarray,
+) -> np.ndarray:
+    """:func:`abstract_state` from the CSI features (K,) of :func:`csi_of_snr` (the env keeps them per move).
+
+    :param span_m: (3,) box size upper − lower, 1 on a zero-width axis; the env computes it once.
+    """
+    n_uavs = uav_xyz_m.shape[0]
+    pos = (uav_xyz_m - lower_m) / span_m  # [U, 3]
+    uav_order, group_rank = _uav_order(n_uavs, acting_uav)
     # group key: 0 for own users, 1 + rank among the others for the rest; lexsort sorts by the last key first
+    user_order = np.lexsort((csi, group_rank[serving]))
+    n_pos = 3 * n_uavs
+    state = np.empty(n_pos + csi.shape[0], dtype=np.float32)  # assignment rounds to float32 like astype
+    state[:n_pos] = pos[uav_order].ravel()
+    state[n_pos:] = csi[user_order]
+    return state
+
+
+@functools.lru_cache(maxsize=1024)
+def _uav_order(n_uavs: int, acting_uav: int) -> tuple[np.ndarray, np.ndarray]:
+    """(acting UAV, then the others in index order; each UAV's place in that order), (U,) each, read-only."""
+    uav_order = np.r_[acting_uav, np.delete(np.arange(n_uavs), acting_uav)]
     group_rank = np.empty(n_uavs, dtype=np.int64)
     group_rank[uav_order] = np.arange(n_uavs)
-    user_order = np.lexsort((csi, group_rank[serving]))
-    return np.concatenate([pos[uav_order].ravel(), csi[user_order]]).astype(np.float32)
+    uav_order.setflags(write=False)
+    group_rank.setflags(write=False)
+    return uav_order, group_rank

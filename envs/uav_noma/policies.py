@@ -91,7 +91,9 @@ class GreedyPolicy(ScriptedPolicy):
     def _act(self, sim: Any) -> int:
         cfg, u = sim.cfg, sim.acting_uav
         valid = sim.valid_actions()
-        rates = candidate_rates_bps(cfg, sim.table, sim.links(mean_channel=True), u, valid, sim.lower_m, sim.upper_m)
+        rates = candidate_rates_bps(
+            cfg, sim.table, sim.links(mean_channel=True), u, valid, sim.lower_m, sim.upper_m
+        )
         meets = np.all(rates >= cfg.qos_rate_bps, axis=1)  # [n]
         penalty = (~meets) & meets.any()
         score = rates.sum(axis=1) / 2.0**penalty

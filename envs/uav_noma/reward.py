@@ -13,7 +13,7 @@ import numpy as np
 from envs.uav_noma.actions import MOVES, ActionTable, apply_move
 from envs.uav_noma.channel import mean_channel_gain
 from envs.uav_noma.config import ScenarioConfig
-from envs.uav_noma.noma import user_rates_bps
+from envs.uav_noma.noma import acting_uav_rates_bps, user_rates_bps
 
 
 @dataclass(frozen=True)
@@ -67,20 +67,28 @@ def candidate_rates_bps(
     """
     u = acting_uav
     moved = apply_move(
-        np.broadcast_to(links.uav_xyz_m[u], MOVES.shape), np.arange(len(MOVES)), cfg.uav_step_m, lower_m, upper_m
+        np.broadcast_to(links.uav_xyz_m[u], MOVES.shape),
+        np.arange(len(MOVES)),
+        cfg.uav_step_m,
+        lower_m,
+        upper_m,
     )  # [7, 3]
     move_gain = links.fading[u] * mean_channel_gain(
-        moved[:, None, :], links.user_xy_m, cfg.carrier_frequency_hz, cfg.channel
-    )[:, 0, :]  # [7, K]
-    n = actions.shape[0]
-    gain = np.repeat(links.gain[None], n, axis=0)  # [n, U, K]
-    gain[:, u, :] = move_gain[table.move[actions]]
-    level = np.repeat(links.level_fraction[None], n, axis=0)  # [n, U]
-    level[:, u] = table.level_fraction[actions]
-    ratio = np.repeat(links.split_ratio[None], n, axis=0)  # [n, U]
-    ratio[:, u] = table.split_ratio[actions]
-    return user_rates_bps(
-        cfg.access, gain, links.serving, level, ratio, cfg.max_tx_power_w, cfg.noise_power_w, cfg.bandwidth_hz
+        moved, links.user_xy_m, cfg.carrier_frequency_hz, cfg.channel
+    )
+    return acting_uav_rates_bps(
+        cfg.access,
+        links.gain,
+        links.serving,
+        links.level_fraction,
+        links.split_ratio,
+        u,
+        move_gain[table.move[actions]],  # [n, K]
+        table.level_fraction[actions],
+        table.split_ratio[actions],
+        cfg.max_tx_power_w,
+        cfg.noise_power_w,
+        cfg.bandwidth_hz,
     )
 
 
@@ -90,9 +98,10 @@ def qos_penalty_exponent(rates: np.ndarray, qos_rate_bps: float, candidate_rates
     :param rates: achieved rates (K,), bit/s.
     :param candidate_rates: rates (n, K) of the UAV's valid candidates; ``None`` means "not evaluated".
     """
-    if not np.any(rates < qos_rate_bps) or candidate_rates is None:
+    if candidate_rates is None or rates.min(initial=np.inf) >= qos_rate_bps:
         return 0
-    return int(np.any(np.all(candidate_rates >= qos_rate_bps, axis=1)))
+    # "some candidate has every user at QoS" = the best candidate's worst user is at QoS
+    return int(candidate_rates.min(axis=1, initial=np.inf).max(initial=-np.inf) >= qos_rate_bps)
 
 
 def reward(sum_rate_bps: float, penalty_exponent: int, reward_scale: float) -> float:

@@ -1,0 +1,209 @@
+"""Learner speed benchmark: MaskedSharedDQN vs SB3's DQN vs a raw torch loop, on UAVNoma-v0.
+
+All three run the paper's hyperparameters (DESIGN §10: 15→70→217 MLP, Adam 1e-3, MSE, batch 128,
+one gradient step per env step, target update every 2000 steps) with ``learning_starts`` small, so
+the timed steps all train. SB3's DQN ignores the masks but reads ``"obs"`` through the same
+``ObsKeysExtractor``, so the networks are identical; the raw loop is what a hand-written masked DQN
+costs: masked ε-greedy selection, a numpy ring buffer, the masked Bellman target, one Adam step.
+
+Ratios come from ONE run: the learners take turns in rounds (A B C A B C ...) and each one's time is
+summed over its rounds, so a change in machine load hits all three alike.
+Goals: MaskedSharedDQN ÷ SB3 DQN ≥ 0.9, MaskedSharedDQN ÷ raw torch loop ≥ 0.8 (steps/s). On a
+miss, a cProfile of MaskedSharedDQN says where its time goes (``--profile`` forces it).
+
+Run: ``make bench`` or ``.venv/bin/python benchmarks/bench_dqn.py [--steps N] [--rounds R]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import pstats
+import re
+import time
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch as th
+from stable_baselines3 import DQN
+from torch import nn
+
+import envs  # noqa: F401  (registers UAVNoma-v0)
+from sb3_sdqn.dqn import MaskedSharedDQN
+from sb3_sdqn.policies import ObsKeysExtractor
+
+ENV_ID = "UAVNoma-v0"
+PAPER_TURNS = 300 * 540  # 300 episodes × 180 s × 3 UAVs
+WARMUP = 500  # steps before timing: fills learning_starts and warms torch
+PAPER = {  # DESIGN §10, except learning_starts (small so the timed part trains)
+    "learning_rate": 1e-3,
+    "buffer_size": 10_000,
+    "batch_size": 128,
+    "learning_starts": 200,
+    "train_freq": 1,
+    "gradient_steps": 1,
+    "target_update_interval": 2000,
+    "exploration_initial_eps": 0.9,
+    "exploration_final_eps": 0.0,
+    "exploration_fraction": 250 / 300,
+    "gamma": 0.99,
+}
+GOALS = {"SB3 DQN (masks ignored)": 0.9, "raw torch loop": 0.8}
+
+
+class RawMaskedDQN:
+    """A hand-written masked DQN on one env: the floor any library version is measured against.
+
+    Same work per step as ``MaskedSharedDQN``: ε-greedy among valid actions (ε linear over the
+    budget), store the transition with the next state's mask, sample 128, MSE against
+    ``r + γ(1 − done)·max_{a' valid} Q_target(s', a')``, clip the gradient norm at 10 (SB3's
+    default), one Adam step, and a target copy every ``target_update_interval`` steps.
+    """
+
+    def __init__(self, env: gym.Env, total_steps: int, seed: int = 0) -> None:
+        th.manual_seed(seed)
+        self.env, self.rng = env, np.random.default_rng(seed)
+        n_obs, self.n_actions = env.observation_space["obs"].shape[0], int(env.action_space.n)
+        self.q_net = nn.Sequential(nn.Linear(n_obs, 70), nn.ReLU(), nn.Linear(70, self.n_actions))
+        self.target = nn.Sequential(nn.Linear(n_obs, 70), nn.ReLU(), nn.Linear(70, self.n_actions))
+        self.target.load_state_dict(self.q_net.state_dict())
+        self.optimizer = th.optim.Adam(self.q_net.parameters(), lr=PAPER["learning_rate"])
+        size = PAPER["buffer_size"]
+        self.obs_buf = np.zeros((size, n_obs), np.float32)
+        self.next_obs_buf = np.zeros((size, n_obs), np.float32)
+        self.next_mask_buf = np.zeros((size, self.n_actions), bool)
+        self.action_buf = np.zeros(size, np.int64)
+        self.reward_buf = np.zeros(size, np.float32)
+        self.done_buf = np.zeros(size, np.float32)
+        self.pos, self.full, self.steps, self.total = 0, False, 0, total_steps
+        self.obs, _ = env.reset(seed=seed)
+
+    def epsilon(self) -> float:
+        progress = min(self.steps / (PAPER["exploration_fraction"] * self.total), 1.0)
+        start, end = PAPER["exploration_initial_eps"], PAPER["exploration_final_eps"]
+        return start + progress * (end - start)
+
+    def act(self, obs: dict[str, np.ndarray]) -> int:
+        mask = obs["action_mask"].astype(bool)
+        if self.rng.random() < self.epsilon():
+            return int(self.rng.choice(np.flatnonzero(mask)))
+        with th.no_grad():
+            q = self.q_net(th.as_tensor(obs["obs"]).unsqueeze(0))[0]  # [n_actions]
+        return int(th.where(th.as_tensor(mask), q, th.finfo(q.dtype).min).argmax())
+
+    def train_step(self) -> None:
+        size = PAPER["buffer_size"] if self.full else self.pos
+        idx = self.rng.integers(0, size, PAPER["batch_size"])
+        obs, next_obs = th.from_numpy(self.obs_buf[idx]), th.from_numpy(self.next_obs_buf[idx])
+        next_mask = th.from_numpy(self.next_mask_buf[idx])  # [batch, n_actions]
+        with th.no_grad():
+            next_q = th.where(next_mask, self.target(next_obs), th.finfo(th.float32).min).max(dim=1).values
+            next_q = th.where(next_mask.any(dim=1), next_q, 0.0)  # no valid action: 0, never NaN
+            reward, done = th.from_numpy(self.reward_buf[idx]), th.from_numpy(self.done_buf[idx])
+            y = reward + PAPER["gamma"] * (1 - done) * next_q
+        q = self.q_net(obs).gather(1, th.from_numpy(self.action_buf[idx]).unsqueeze(1)).squeeze(1)
+        loss = nn.functional.mse_loss(q, y)
+        self.optimizer.zero_grad()
+        loss.backward()
+        th.nn.utils.clip_grad_norm_(self.q_net.parameters(), 10.0)
+        self.optimizer.step()
+
+    def learn(self, n_steps: int) -> None:
+        for _ in range(n_steps):
+            action = self.act(self.obs)
+            next_obs, reward, terminated, truncated, _ = self.env.step(action)
+            i = self.pos
+            self.obs_buf[i], self.next_obs_buf[i] = self.obs["obs"], next_obs["obs"]
+            self.next_mask_buf[i] = next_obs["action_mask"]
+            self.action_buf[i], self.reward_buf[i], self.done_buf[i] = action, reward, terminated
+            self.pos = (i + 1) % PAPER["buffer_size"]
+            self.full = self.full or self.pos == 0
+            self.obs = self.env.reset()[0] if terminated or truncated else next_obs
+            self.steps += 1
+            if self.steps > PAPER["learning_starts"]:
+                self.train_step()
+            if self.steps % PAPER["target_update_interval"] == 0:
+                self.target.load_state_dict(self.q_net.state_dict())
+
+
+def make_learners(total_steps: int) -> dict[str, Any]:
+    policy_kwargs = {"net_arch": [70], "features_extractor_class": ObsKeysExtractor}
+    common = {**PAPER, "policy_kwargs": policy_kwargs, "seed": 0, "device": "cpu", "verbose": 0}
+    return {
+        "MaskedSharedDQN": MaskedSharedDQN("MaskedDQNPolicy", gym.make(ENV_ID), loss="mse", **common),
+        "SB3 DQN (masks ignored)": DQN("MultiInputPolicy", gym.make(ENV_ID), **common),
+        "raw torch loop": RawMaskedDQN(gym.make(ENV_ID), total_steps),
+    }
+
+
+def learn(learner: Any, n_steps: int) -> None:
+    if isinstance(learner, RawMaskedDQN):
+        learner.learn(n_steps)
+    else:
+        learner.learn(n_steps, reset_num_timesteps=False)
+
+
+def profile(learner: Any, n_steps: int, top: int = 24) -> str:
+    """cProfile of ``n_steps`` of ``learn``: cumulative ms per env step of the library's functions."""
+    profiler = cProfile.Profile()
+    profiler.enable()
+    learn(learner, n_steps)
+    profiler.disable()
+    stats = pstats.Stats(profiler).stats  # {(file, line, name): (cc, ncalls, tottime, cumtime, callers)}
+    rows = []
+    for (path, line, name), (_, ncalls, _, cumtime, _) in stats.items():
+        where = re.search(
+            r"(stable_baselines3|sb3_contrib|sb3_sdqn|envs/uav_noma|torch/optim|torch/nn/utils)/.*", path
+        )
+        if where or name in ("deepcopy", "run_backward"):
+            rows.append((cumtime, ncalls, f"{where[0] if where else path.rsplit('/', 1)[-1]}:{line}({name})"))
+    lines = [f"{'ms/step':>8} {'calls/step':>10}  function (cumulative, profiler overhead included)"]
+    for cumtime, ncalls, where in sorted(rows, reverse=True)[:top]:
+        lines.append(f"{cumtime / n_steps * 1e3:8.3f} {ncalls / n_steps:10.2f}  {where}")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    raw = argparse.RawDescriptionHelpFormatter
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=raw)
+    parser.add_argument("--steps", type=int, default=4500, help="timed env steps per learner (all rounds)")
+    parser.add_argument("--rounds", type=int, default=9, help="rounds the timed steps are split into")
+    parser.add_argument("--profile", action="store_true", help="profile even if goals are met")
+    args = parser.parse_args()
+    th.set_num_threads(1)  # the paper's network is tiny: one thread is fastest, and all learners get the same
+
+    total = WARMUP + args.steps
+    learners = make_learners(total)
+    for learner in learners.values():
+        learn(learner, WARMUP)
+    seconds = dict.fromkeys(learners, 0.0)
+    per_round = max(args.steps // args.rounds, 1)
+    for _ in range(args.rounds):
+        for name, learner in learners.items():
+            start = time.perf_counter()
+            learn(learner, per_round)
+            seconds[name] += time.perf_counter() - start
+
+    timed = per_round * args.rounds
+    print(f"UAVNoma-v0, batch 128, one gradient step per env step, {timed} timed steps per learner")
+    rate = {name: timed / s for name, s in seconds.items()}
+    for name, steps_per_s in rate.items():
+        print(f"  {name:26s} {steps_per_s:7.0f} steps/s  ({1e3 / steps_per_s:5.2f} ms/step)")
+    hours = PAPER_TURNS / rate["MaskedSharedDQN"] / 3600
+    print(f"projected paper run (300 episodes × 540 turns = {PAPER_TURNS} steps, no eval): {hours:.2f} h "
+          f"({hours * 60:.0f} min) with MaskedSharedDQN")  # fmt: skip
+    missed = False
+    for name, goal in GOALS.items():
+        ratio = rate["MaskedSharedDQN"] / rate[name]
+        verdict = "OK" if ratio >= goal else "MISSED"
+        missed |= verdict == "MISSED"
+        print(f"ratio MaskedSharedDQN ÷ {name:24s} = {ratio:5.2f}   (goal ≥ {goal})  {verdict}")
+    if missed or args.profile:
+        for name in ("MaskedSharedDQN", "SB3 DQN (masks ignored)"):
+            print(f"\ncProfile of {name}, {per_round} steps:")
+            print(profile(learners[name], per_round))
+
+
+if __name__ == "__main__":
+    main()

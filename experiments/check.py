@@ -1,0 +1,159 @@
+"""Plumbing check of a report folder: every figure, CSV and table is there and well-formed.
+
+``python -m experiments.check DOCS`` (``make figures-smoke`` runs it on the smoke output) exits 1 and
+lists the problems if a file is missing, a PNG does not decode, a CSV lacks its columns or holds a
+non-finite number where one is required, T1 lacks a claim, or ``RESULTS.md`` misses a figure. It checks
+form, not science: the numbers of a smoke campaign mean nothing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+FIGURES = ("F1", "F2", "F3", "F4", "F5", "F6")
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+MIN_PNG_BYTES = 10_000
+CI = ("ci_low", "ci_high")
+COLUMNS: dict[str, tuple[str, ...]] = {
+    "F1": ("episode", "n_seeds", "mean", *CI, "variant", "label", "interval_over"),
+    "F2": ("checkpoint_episode", "t_s", "kind", "index", "x_m", "y_m", "z_m", "serving"),
+    "F3": ("t_s", "n_seeds", "mean", *CI, "variant", "label"),
+    "F4": ("n_uavs", "n_users", "max_user_speed_mps", "max_tx_power_dbm", "n_seeds", "mean", *CI),
+    "F5": ("episode", "n_seeds", "mean", *CI, "variant", "label", "interval_over"),
+    "F6": (
+        "access",
+        "split_ratio",
+        "cluster_size",
+        "n_draws",
+        "mean_outage",
+        "min_outage",
+        "max_outage",
+        *CI,
+    ),
+    "T1": ("id", "claim", "paper", "measured", *CI, "verdict", "paper_in_ci", "n_a", "n_b"),
+}
+VERDICTS = {"holds", "does not hold", "inconclusive"}
+
+
+def _check_png(path: Path) -> list[str]:
+    import matplotlib.image
+
+    if not path.is_file():
+        return [f"{path}: missing"]
+    data = path.read_bytes()
+    if not data.startswith(PNG_SIGNATURE) or len(data) < MIN_PNG_BYTES:
+        return [f"{path}: not a PNG of at least {MIN_PNG_BYTES} bytes ({len(data)} bytes)"]
+    image = matplotlib.image.imread(path)
+    if image.ndim != 3 or min(image.shape[:2]) < 200:
+        return [f"{path}: image of shape {image.shape}, expected at least 200 × 200 pixels"]
+    return []
+
+
+TEXT_COLUMNS = {
+    "variant",
+    "label",
+    "interval_over",
+    "kind",
+    "access",
+    "id",
+    "claim",
+    "paper",
+    "verdict",
+    "paper_in_ci",
+}
+
+
+def _numeric_problems(name: str, table: pd.DataFrame, columns: tuple[str, ...], strict: bool) -> list[str]:
+    """Every expected numeric column must be numeric and finite (intervals: only when ``strict``)."""
+    problems = []
+    for column in columns:
+        if column in TEXT_COLUMNS:
+            continue
+        if not pd.api.types.is_numeric_dtype(table[column]):
+            problems.append(f"{name}: column {column!r} is not numeric")
+            continue
+        bad = ~np.isfinite(table[column].to_numpy(dtype=float))
+        if column in (*CI, "measured") and not strict:
+            bad[:] = False  # an interval may be n/a (fewer than 2 seeds) outside the strict check
+        if bad.any():
+            problems.append(f"{name}: column {column!r} has {int(bad.sum())} non-finite value(s)")
+    return problems
+
+
+def _check_csv(path: Path, name: str, strict: bool) -> list[str]:
+    if not path.is_file():
+        return [f"{path}: missing"]
+    table = pd.read_csv(path)
+    missing = [c for c in COLUMNS[name] if c not in table.columns]
+    if missing:
+        return [f"{path}: missing columns {missing}"]
+    if table.empty:
+        return [f"{path}: no rows"]
+    return _numeric_problems(str(path), table, COLUMNS[name], strict)
+
+
+def _check_t1(figures: Path, claims: list[str]) -> list[str]:
+    problems = []
+    table = pd.read_csv(figures / "T1.csv") if (figures / "T1.csv").is_file() else pd.DataFrame()
+    if "verdict" in table and not set(table["verdict"]) <= VERDICTS:
+        problems.append(
+            f"T1.csv: verdicts {sorted(set(table['verdict']) - VERDICTS)} are not in {sorted(VERDICTS)}"
+        )
+    if "id" in table and list(table["id"]) != claims:
+        problems.append(f"T1.csv: claims {list(table['id'])}, expected {claims}")
+    markdown = (figures / "T1.md").read_text() if (figures / "T1.md").is_file() else ""
+    problems += [f"T1.md: no row for {c}" for c in claims if f"| {c} |" not in markdown]
+    return problems
+
+
+def _check_report(docs: Path, claims: list[str]) -> list[str]:
+    path = docs / "RESULTS.md"
+    if not path.is_file():
+        return [f"{path}: missing"]
+    text = path.read_text()
+    problems = [f"{path}: figure {f} not embedded" for f in FIGURES if f"](figures/{f}.png)" not in text]
+    problems += [f"{path}: T1 row {c} missing" for c in claims if f"| {c} |" not in text]
+    for needle in ("channel='paper'", "Wall time of the campaign here", "python -m sb3_sdqn.train"):
+        if needle not in text:
+            problems.append(f"{path}: no {needle!r}")
+    return problems
+
+
+def check_outputs(docs: Path, strict: bool = True) -> list[str]:
+    """Problems with the report folder ``docs`` (empty list: all well-formed).
+
+    :param strict: also require finite intervals everywhere (a smoke campaign has ≥ 2 seeds per variant).
+    """
+    from experiments.figures import CLAIMS
+
+    figures = docs / "figures"
+    claims = [c.id for c in CLAIMS]
+    problems: list[str] = []
+    for name in FIGURES:
+        problems += _check_png(figures / f"{name}.png")
+    for name in (*FIGURES, "T1"):
+        problems += _check_csv(figures / f"{name}.csv", name, strict)
+    problems += _check_t1(figures, claims)
+    problems += _check_report(docs, claims)
+    return problems
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m experiments.check", description=__doc__.split("\n\n")[0])
+    parser.add_argument("docs", type=Path)
+    parser.add_argument("--lenient", action="store_true", help="allow n/a intervals (runs with < 2 seeds)")
+    args = parser.parse_args(argv)
+    problems = check_outputs(args.docs, strict=not args.lenient)
+    for problem in problems:
+        print(problem)
+    print(f"{args.docs}: {'OK' if not problems else f'{len(problems)} problem(s)'}")
+    return 1 if problems else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

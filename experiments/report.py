@@ -1,0 +1,318 @@
+"""``docs/RESULTS.md``: the results report, generated from the results and the figures' summary.
+
+Every number in the report is read from ``results/`` (run metadata, evaluation files, the campaign log)
+or from what :mod:`experiments.figures` computed from them; nothing measured is written here by hand.
+"""
+
+from __future__ import annotations
+
+import json
+import statistics
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from experiments import stats
+from experiments.campaign import CAMPAIGN_LOG, FIGURE_RUNS, ROOT, SPECS
+from experiments.evaluation import EVAL_SEEDS
+from experiments.figures import (
+    CONVERGENCE_LEVEL,
+    CONVERGENCE_WINDOW,
+    EQUIVALENCE_MARGIN,
+    F5_LEARNED,
+    F5_REFERENCES,
+    FigureInfo,
+    Results,
+    RunData,
+    budget_text,
+    final_throughput,
+    per_seed,
+    reference_estimate,
+)
+
+REQUIRED_SEEDS = {"F1": 5, "F3": 5, "F5": 5, "T1": 5, "F4": 3}
+"""The issue's minimum seeds at the paper's budget; fewer is reported as such."""
+SDQN = "F1/sdqn"
+
+
+def _hours(seconds: float) -> str:
+    return f"{seconds / 3600:.2f} h" if seconds >= 3600 else f"{seconds / 60:.1f} min"
+
+
+def campaign_command(
+    budget: Mapping[str, Any] | None, seeds: int, f4_seeds: int, only: str | None = None
+) -> str:
+    """The command that (re)makes this report's results with this budget."""
+    if budget is None:
+        flags = "--budget paper"
+    elif budget["name"] in ("paper", "smoke"):
+        flags = f"--budget {budget['name']}"
+    else:
+        flags = f"--episodes {budget['episodes']}"
+    only_flag = f" --only {only}" if only else ""
+    return f"python -m experiments {flags} --seeds {seeds} --f4-seeds {f4_seeds} -j 2{only_flag}"
+
+
+# ---------------------------------------------------------------------- campaign bookkeeping
+def _campaign_log(results: Results) -> list[dict[str, Any]]:
+    path = results.root / CAMPAIGN_LOG
+    if not path.is_file():
+        return []
+    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+
+
+def _wall_section(results: Results) -> list[str]:
+    log = _campaign_log(results)
+    budget = results.budget()
+    runs = [r for rs in results.runs.values() for r in rs]
+    run_time = sum(float(r.meta.get("wall_s", 0.0)) for r in runs)
+    lines = ["## The campaign", ""]
+    if log:
+        hosts = sorted({e["host"] for e in log})
+        cores = sorted({str(e.get("cpu_count")) for e in log})
+        jobs = sorted({str(e.get("jobs")) for e in log})
+        lines.append(
+            f"Wall time of the campaign here: **{_hours(sum(e['wall_s'] for e in log))}** over {len(log)} "
+            f"invocation(s) of the campaign runner on {', '.join(hosts)} ({'/'.join(cores)} cores, "
+            f"`-j {'/'.join(jobs)}`); the runs themselves took {_hours(run_time)} of worker time in total."
+        )
+    else:
+        lines.append(f"No campaign log found; the runs took {_hours(run_time)} of worker time in total.")
+    lines += ["", f"Budget: {budget_text(budget)}.", ""]
+    by_algo: dict[str, list[float]] = {}
+    for run in runs:
+        if run.meta["kind"] == "train":
+            by_algo.setdefault(run.meta["algo"], []).append(
+                float(run.meta["train_wall_s"]) + run.meta["eval_wall_s"]
+            )
+    if by_algo:
+        lines += ["| ALGO | runs | median wall time per run (train + evaluation) |", "|---|---|---|"]
+        for algo, times in sorted(by_algo.items()):
+            lines.append(f"| `{algo}` | {len(times)} | {statistics.median(times):.0f} s |")
+        lines.append("")
+    return lines
+
+
+def _budget_section(results: Results, infos: Mapping[str, FigureInfo]) -> list[str]:
+    budget = results.budget()
+    paper = budget is not None and budget["name"] == "paper"
+    lines = [
+        "## What budget each figure got",
+        "",
+        "| item | variants with runs | seeds per variant | required (paper budget) | status |",
+        "|---|---|---|---|---|",
+    ]
+    for name in ("F1", "F2", "F3", "F4", "F5", "F6", "T1"):
+        counts = [len(results.get(k)) for k in dict.fromkeys(FIGURE_RUNS[name])]
+        present = [c for c in counts if c]
+        seeds = (
+            f"{min(present)}–{max(present)}" if present and min(present) != max(present) else str(max(counts))
+        )
+        need = REQUIRED_SEEDS.get(name)
+        ok = paper and need is not None and present and min(present) >= need and len(present) == len(counts)
+        if name in ("F2", "F6"):
+            status = "complete" if present else "missing"
+        elif ok:
+            status = "meets the requirement"
+        else:
+            short = (
+                []
+                if paper
+                else [f"budget '{budget['name'] if budget else 'none'}', not the paper's 300 episodes"]
+            )
+            if need is not None and (not present or min(present) < need):
+                short.append(f"fewer than {need} seeds")
+            if len(present) < len(counts):
+                short.append(f"{len(counts) - len(present)} variant(s) missing")
+            status = "**below the requirement**: " + "; ".join(short) if short else "complete"
+        lines.append(f"| {name} | {len(present)} of {len(counts)} | {seeds} | {need or '–'} | {status} |")
+    return [*lines, ""]
+
+
+# ---------------------------------------------------------------------- where SDQN loses
+def _late_slope(run: RunData) -> float:
+    """OLS slope of the evaluation curve over the last third of training, Mb per 100 episodes."""
+    curve = run.curve
+    late = curve[curve["episode"] >= curve["episode"].max() * 2 / 3]
+    if len(late) < 2:
+        return 0.0
+    return float(np.polyfit(late["episode"], late["mean_throughput_mb"], 1)[0] * 100)
+
+
+def _learning_gain(runs: Sequence[RunData]) -> stats.Estimate:
+    final = per_seed(runs, final_throughput)
+    first = per_seed(runs, lambda r: float(r.curve["mean_throughput_mb"].iloc[0]))
+    return stats.statistic_ci((final, first), _ratio_of_means, paired=True)
+
+
+def _ratio_of_means(a: np.ndarray, b: np.ndarray, axis: int = -1) -> np.ndarray:
+    return np.mean(a, axis=axis) / np.mean(b, axis=axis) - 1.0
+
+
+def _losses_section(results: Results) -> list[str]:
+    sdqn = results.get(SDQN)
+    lines = ["## Where SDQN loses, and the likeliest reason", ""]
+    if len(sdqn) < 2:
+        return [*lines, "Fewer than 2 SDQN seeds: no comparison can be made.", ""]
+    mine = per_seed(sdqn, final_throughput)
+    rows, losses = [], []
+    for key in (*F5_LEARNED, *F5_REFERENCES):
+        runs = results.get(key)
+        if key == SDQN or not runs:
+            continue
+        if SPECS[key].kind == "scripted":
+            est_ref, _ = reference_estimate(runs)
+            other = per_seed(runs, final_throughput) if len(runs) >= 2 else np.array([est_ref.value])
+            other = (
+                other if len(other) >= 2 else np.repeat(other, 2)
+            )  # a deterministic policy: no seed spread
+        else:
+            other = per_seed(runs, final_throughput)
+        est = stats.ratio_ci(mine, other)
+        verdict = stats.verdict_direction(est, +1)
+        word = {
+            "holds": "SDQN better",
+            "does not hold": "**SDQN worse**",
+            "inconclusive": "no clear difference",
+        }
+        rows.append(f"| {SPECS[key].label} | {stats.format_ci(est, percent=True)} | {word[verdict]} |")
+        if verdict == stats.DOES_NOT_HOLD:
+            losses.append((SPECS[key].label, est))
+    lines += [
+        "SDQN-3D's final throughput relative to every other scheme of F5 (mean(SDQN)/mean(other) − 1, "
+        f"{stats.INTERVAL_METHOD}; a deterministic reference counts as a constant):",
+        "",
+        "| scheme | SDQN vs scheme [95 % CI] | reading |",
+        "|---|---|---|",
+        *rows,
+        "",
+    ]
+    slope = stats.mean_ci(per_seed(sdqn, _late_slope))
+    gain = _learning_gain(sdqn)
+    lines += [
+        "Measurements on SDQN's own training (F1/F5 runs):",
+        "",
+        f"- slope of its evaluation curve over the last third of training: "
+        f"{stats.format_ci(slope, digits=3)} Mb per 100 episodes;",
+        f"- final throughput vs its first evaluation point (before learning starts): "
+        f"{stats.format_ci(gain, percent=True)}.",
+        "",
+    ]
+    if not losses:
+        return [*lines, "SDQN's final throughput is not below any scheme's with a CI excluding 0.", ""]
+    names = ", ".join(f"{name} ({stats.format_ci(est, percent=True)})" for name, est in losses)
+    if slope.has_ci and slope.low > 0:
+        reason = (
+            "its curve is still rising at the end of training (the slope's CI is above 0), so the likeliest "
+            "limit is the training budget, not the method"
+        )
+    elif gain.has_ci and gain.low <= 0:
+        reason = (
+            "its final policy is not measurably better than its untrained network (the gain's CI reaches 0): "
+            "with the paper's hyperparameters and this budget it did not learn a useful policy"
+        )
+    else:
+        reason = (
+            "it learned (gain above 0) and then plateaued (the late slope's CI reaches 0 or is negative): "
+            "the "
+            "limit is what this learner reaches with the paper's hyperparameters, not a short budget"
+        )
+    return [*lines, f"SDQN loses to: {names}. Likeliest reason, from the measurements above: {reason}.", ""]
+
+
+# ---------------------------------------------------------------------- definitions, figures
+def _definitions() -> list[str]:
+    margin = f"{EQUIVALENCE_MARGIN:.0%}"
+    return [
+        "### How T1 is measured",
+        "",
+        f"- Evaluation (DESIGN §12): deterministic actions on the same {len(EVAL_SEEDS)} episodes, "
+        f"`env.reset(seed=s)` for s = {EVAL_SEEDS[0]}…{EVAL_SEEDS[-1]} (training seeds are 0, 1, …); "
+        "throughput = Σ_t R(t) of an episode (Mb). A seed's value at a checkpoint is its mean over them.",
+        "- *Final throughput* of a seed: the mean of its evaluation points after 5/6 of the budget "
+        "(episodes 260–300 of 300, where ε = 0).",
+        f"- *Episodes to converge*: the first evaluation point whose trailing mean over {CONVERGENCE_WINDOW} "
+        f"points reaches {CONVERGENCE_LEVEL:.0%} of the seed's final throughput.",
+        "- *First-interval sum rate*: the final model's mean R(t) over t < 60 s.",
+        "- *Wall clock*: the seconds `sb3_sdqn.train` took for the run; runs share the machine (`-j 2`), "
+        "so this is noisy.",
+        f"- Intervals: {stats.INTERVAL_METHOD}; ratios resample the two groups of seeds independently.",
+        '- Verdicts. Directional claims ("X gives +p %"): **holds** when the 95 % CI of the measured '
+        "ratio lies wholly on the paper's side of 0; **does not hold** when it lies wholly on the other "
+        "side; **inconclusive** when it contains 0 or could not be estimated (fewer than 2 seeds). The size "
+        'of the effect is judged apart, in the column "paper value in CI". "No change" (C10): holds '
+        f"when the CI lies within ±{margin}, does not hold when it lies wholly outside, else inconclusive. "
+        '"At most" (C11): holds when the CI\'s upper end is ≤ the bound (250 episodes, scaled to the '
+        "budget), does not hold when its lower end is above it, else inconclusive.",
+        "",
+    ]
+
+
+def _figure_section(
+    info: FigureInfo, results: Results, budget: Mapping[str, Any] | None, seeds: int, f4: int
+) -> list[str]:
+    lines = [f"### {info.title}", ""]
+    if info.png.endswith(".png"):
+        lines += [f"![{info.title}](figures/{info.png})", ""]
+    lines += [info.caption, "", f"Data: [`figures/{info.csv}`](figures/{info.csv}).", ""]
+    lines += ["Commands:", "", "```bash", campaign_command(budget, seeds, f4, info.id)]
+    shown = set()
+    for key in FIGURE_RUNS.get(info.id, ()):
+        runs = results.get(key)
+        if key in shown or not runs or "train_command" not in runs[0].meta:
+            continue
+        shown.add(key)
+        command = runs[0].meta["train_command"].replace(str(ROOT) + "/", "")
+        lines.append(f"# {key}, seed {runs[0].seed} (other seeds: --seed k):")
+        lines.append(command)
+    return [*lines, "```", ""]
+
+
+def write_report(
+    results_dir: Path, docs_dir: Path, infos: Mapping[str, FigureInfo], seeds: int = 5, f4_seeds: int = 3
+) -> Path:
+    """Write ``docs_dir/RESULTS.md`` from the results and the figures :func:`make_figures` wrote."""
+    results = Results.load(results_dir)
+    budget = results.budget()
+    t1 = (docs_dir / "figures" / "T1.md").read_text() if (docs_dir / "figures" / "T1.md").is_file() else ""
+    lines = [
+        "# Results: does the paper's SDQN hold up?",
+        "",
+        "<!-- Generated by `python -m experiments.report` from the campaign's results; do not edit by hand. "
+        "-->",
+        "",
+        "The paper (Rizvi & Boyle) states its gains in words; its figures are blank in the source. This "
+        "report "
+        "reruns every figure with this project's code (DESIGN §12), and tests each stated number (DESIGN "
+        "§11) "
+        "with confidence intervals over training seeds. Every variant has the same hyperparameters (the "
+        "paper's, "
+        "`zoo_configs/`) and budget unless the paper varies them; nothing was tuned to agree with the paper.",
+        "",
+        f"This report's results: `{campaign_command(budget, seeds, f4_seeds)}` (resumable: finished runs are "
+        "skipped). The full campaign at the paper's budget is `make figures`; `make figures-smoke` runs the "
+        "same pipeline at a tiny budget into `results/smoke*`.",
+        "",
+        *_budget_section(results, infos),
+        "## T1: the paper's claims",
+        "",
+        infos["T1"].caption if "T1" in infos else "",
+        "",
+        t1,
+        'The sensitivity row S1 repeats C7 with `channel="paper"` (DESIGN §4: eq. 3 as printed, which both '
+        "reference codes run).",
+        "",
+        *_definitions(),
+        *_losses_section(results),
+        "## Figures",
+        "",
+    ]
+    for name in ("F1", "F2", "F3", "F4", "F5", "F6"):
+        if name in infos:
+            lines += _figure_section(infos[name], results, budget, seeds, f4_seeds)
+    lines += _wall_section(results)
+    path = docs_dir / "RESULTS.md"
+    path.write_text("\n".join(lines).rstrip() + "\n")
+    return path

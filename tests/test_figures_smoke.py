@@ -1,0 +1,262 @@
+"""The results pipeline (experiments/): the smoke campaign end to end, the statistics and the run bookkeeping.
+
+The module fixture runs ``python -m experiments --budget smoke -j 2`` (what ``make figures-smoke`` runs)
+into a temporary folder: every run of every figure at a tiny budget (2 episodes of 10 s, 2 seeds, 2
+evaluation episodes), then the figures, T1 and RESULTS.md. The tests check form (files there, PNGs decode,
+CSVs parse with finite numbers, T1 complete), not science.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from envs.uav_noma.config import ScenarioConfig
+from experiments import campaign, stats
+from experiments.campaign import SMOKE, Run, claim, is_done, mark_done, release
+from experiments.check import COLUMNS, FIGURES, PNG_SIGNATURE, check_outputs
+from experiments.evaluation import evaluate
+from experiments.figures import CLAIMS
+from experiments.outage import worst_user_outage
+
+ROOT = Path(__file__).resolve().parents[1]
+SMOKE_LIMIT_S = 150  # target ≤ 90 s on 2 idle cores; headroom for a loaded machine
+
+
+def _env() -> dict[str, str]:
+    drop = {"MAKEFLAGS", "MFLAGS", "MAKELEVEL"}
+    return {k: v for k, v in os.environ.items() if k not in drop}
+
+
+@pytest.fixture(scope="module")
+def smoke(tmp_path_factory: pytest.TempPathFactory) -> dict:
+    base = tmp_path_factory.mktemp("smoke")
+    results, docs = base / "results", base / "docs"
+    cmd = [sys.executable, "-m", "experiments", "--budget", "smoke", "-j", "2"]
+    cmd += ["--results", str(results), "--docs", str(docs)]
+    t0 = time.time()
+    proc = subprocess.run(
+        cmd, cwd=ROOT, env=_env(), capture_output=True, text=True, timeout=SMOKE_LIMIT_S + 60
+    )
+    return {"proc": proc, "results": results, "docs": docs, "wall_s": time.time() - t0}
+
+
+# ---------------------------------------------------------------------- the smoke pipeline
+def test_smoke_pipeline_succeeds_in_time(smoke: dict) -> None:
+    """Every run finished, the report was written, within the time budget of the test suite."""
+    proc = smoke["proc"]
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    assert "0 failed" in proc.stdout
+    assert smoke["wall_s"] < SMOKE_LIMIT_S, f"smoke took {smoke['wall_s']:.0f} s"
+
+
+def test_every_output_is_well_formed(smoke: dict) -> None:
+    """experiments.check (the plumbing check of `make figures-smoke`) finds nothing wrong."""
+    assert check_outputs(smoke["docs"], strict=True) == []
+
+
+@pytest.mark.parametrize("name", FIGURES)
+def test_figure_png_and_csv(smoke: dict, name: str) -> None:
+    figures = smoke["docs"] / "figures"
+    png = (figures / f"{name}.png").read_bytes()
+    assert png.startswith(PNG_SIGNATURE) and len(png) > 10_000
+    table = pd.read_csv(figures / f"{name}.csv")
+    assert set(COLUMNS[name]) <= set(table.columns) and len(table) > 0
+    numeric = table[[c for c in COLUMNS[name] if pd.api.types.is_numeric_dtype(table[c])]]
+    assert np.isfinite(numeric.to_numpy(dtype=float)).all()
+
+
+def test_t1_has_every_claim_with_a_verdict(smoke: dict) -> None:
+    table = pd.read_csv(smoke["docs"] / "figures" / "T1.csv")
+    assert list(table["id"]) == [c.id for c in CLAIMS]
+    assert set(table["verdict"]) <= {"holds", "does not hold", "inconclusive"}
+    assert np.isfinite(table[["measured", "ci_low", "ci_high"]].to_numpy(dtype=float)).all()
+    assert (table["ci_low"] <= table["measured"] + 1e-12).all() and (
+        table["measured"] <= table["ci_high"] + 1e-12
+    ).all()
+
+
+def test_results_md_embeds_figures_t1_and_commands(smoke: dict) -> None:
+    text = (smoke["docs"] / "RESULTS.md").read_text()
+    for name in FIGURES:
+        assert f"](figures/{name}.png)" in text
+    assert "| S1 |" in text and "channel='paper'" in text
+    assert "python -m sb3_sdqn.train --algo sdqn " in text
+    assert "Wall time of the campaign here" in text
+    assert "budget 'smoke'" in text  # the report says which budget it got
+
+
+def test_run_folders_hold_curve_trace_and_marker(smoke: dict) -> None:
+    folder = smoke["results"] / "F1" / "sdqn" / "seed0"
+    curve = pd.read_csv(folder / "eval_curve.csv")
+    assert list(curve.columns[:2]) == ["episode", "mean_throughput_mb"]
+    assert list(curve["episode"]) == [1.0, 2.0]  # one checkpoint per episode at the smoke budget
+    per_seed = curve.filter(like="seed").to_numpy()
+    assert per_seed.shape == (2, SMOKE.n_eval_episodes)
+    np.testing.assert_allclose(curve["mean_throughput_mb"], per_seed.mean(axis=1))
+    assert len(pd.read_csv(folder / "trace.csv")) == 10  # 10 time steps of 1 s
+    assert {p.name for p in folder.glob("trajectory_ep*.csv")} == {"trajectory_ep1.csv", "trajectory_ep2.csv"}
+    assert is_done(folder) and not (folder / campaign.LOCK).exists()
+    meta = json.loads((folder / campaign.META).read_text())
+    assert meta["budget"]["name"] == "smoke" and meta["train_wall_s"] > 0
+
+
+def test_rerun_skips_finished_runs(smoke: dict) -> None:
+    """A second campaign over the same folder does nothing: every run has its DONE marker."""
+    runs = campaign.select_runs(None, SMOKE, 2, 2)
+    outcomes = campaign.run_campaign(runs, SMOKE, smoke["results"], jobs=1)
+    assert {o.status for o in outcomes} == {"skipped"}
+    assert len(outcomes) == len(runs)
+
+
+def test_other_budget_in_the_same_folder_is_refused(smoke: dict) -> None:
+    runs = campaign.select_runs(["F6"], campaign.PAPER, 1, 1)
+    with pytest.raises(SystemExit, match="budget"):
+        campaign.run_campaign(runs, campaign.PAPER, smoke["results"], jobs=1)
+
+
+# ---------------------------------------------------------------------- statistics
+def test_mean_ci_contains_the_mean() -> None:
+    # values 1..10: mean 5.5; the bootstrap CI of the mean is roughly 5.5 ± 1.96·3.03/√10 ≈ [3.7, 7.3]
+    est = stats.mean_ci(np.arange(1.0, 11.0))
+    assert est.value == 5.5 and est.n == 10
+    assert 3.0 < est.low < 5.5 < est.high < 8.0
+
+
+def test_mean_ci_degenerate_and_single_values() -> None:
+    constant = stats.mean_ci([4.0, 4.0, 4.0])
+    assert (constant.value, constant.low, constant.high) == (4.0, 4.0, 4.0)
+    single = stats.mean_ci([2.5])
+    assert single.value == 2.5 and math.isnan(single.low) and math.isnan(single.high) and not single.has_ci
+    assert stats.format_ci(single).endswith("[CI n/a, n = 1]")
+    with pytest.raises(ValueError, match="values"):
+        stats.mean_ci([1.0, float("nan")])
+
+
+def test_ratio_ci() -> None:
+    # mean(a) = 12, mean(b) = 10: ratio 12/10 − 1 = +0.2; well-separated groups → CI excludes 0
+    est = stats.ratio_ci([11.0, 12.0, 13.0, 12.0], [10.0, 9.5, 10.5, 10.0])
+    assert est.value == pytest.approx(0.2)
+    assert 0 < est.low < 0.2 < est.high
+    assert stats.ratio_ci([12.0], [10.0]).has_ci is False
+    with pytest.raises(ValueError, match="mean is 0"):
+        stats.ratio_ci([1.0, 2.0], [0.0, 0.0])
+
+
+@pytest.mark.parametrize(
+    ("low", "high", "sign", "verdict"),
+    [
+        (0.05, 0.30, +1, "holds"),  # wholly above 0, paper says +
+        (-0.30, -0.05, +1, "does not hold"),  # wholly below 0, paper says +
+        (-0.10, 0.20, +1, "inconclusive"),  # contains 0
+        (-0.30, -0.05, -1, "holds"),  # paper says − (e.g. −10 % training time)
+        (0.05, 0.30, -1, "does not hold"),
+        (float("nan"), float("nan"), +1, "inconclusive"),  # < 2 seeds
+    ],
+)
+def test_verdict_direction(low: float, high: float, sign: int, verdict: str) -> None:
+    value = 0.0 if math.isnan(low) else (low + high) / 2
+    assert stats.verdict_direction(stats.Estimate(value, low, high, 5), sign) == verdict
+
+
+def test_verdict_equivalence_and_at_most() -> None:
+    assert stats.verdict_equivalence(stats.Estimate(0.0, -0.05, 0.08, 5), 0.10) == "holds"
+    assert stats.verdict_equivalence(stats.Estimate(0.3, 0.15, 0.45, 5), 0.10) == "does not hold"
+    assert stats.verdict_equivalence(stats.Estimate(0.1, -0.05, 0.25, 5), 0.10) == "inconclusive"
+    assert stats.verdict_at_most(stats.Estimate(200, 150, 240, 5), 250) == "holds"
+    assert stats.verdict_at_most(stats.Estimate(280, 260, 300, 5), 250) == "does not hold"
+    assert stats.verdict_at_most(stats.Estimate(250, 200, 290, 5), 250) == "inconclusive"
+    with pytest.raises(ValueError, match="paper_sign"):
+        stats.verdict_direction(stats.Estimate(0, -1, 1, 5), 0)
+
+
+# ---------------------------------------------------------------------- locks, markers, run table
+def test_claim_is_exclusive_and_done_runs_are_skipped(tmp_path: Path) -> None:
+    folder = tmp_path / "F1" / "sdqn" / "seed0"
+    assert claim(folder)
+    assert not claim(folder)  # a second claimer (this live process holds the lock) skips it
+    release(folder)
+    assert claim(folder)
+    mark_done(folder, {"budget": SMOKE.as_dict()})
+    release(folder)
+    assert is_done(folder) and not claim(folder)  # finished: never claimed again
+
+
+def test_stale_and_foreign_locks(tmp_path: Path) -> None:
+    folder = tmp_path / "run"
+    folder.mkdir()
+    dead = subprocess.run(
+        [sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True
+    )
+    lock = {"host": socket.gethostname(), "pid": int(dead.stdout), "time": 0}
+    (folder / campaign.LOCK).write_text(json.dumps(lock))
+    assert claim(folder)  # its process is gone: broken automatically
+    release(folder)
+    (folder / campaign.LOCK).write_text(json.dumps({"host": "elsewhere", "pid": 1, "time": 0}))
+    assert not claim(folder)  # another machine's lock: left alone...
+    assert claim(folder, force=True)  # ...unless forced
+
+
+def test_train_argv_keeps_the_yaml_env_kwargs() -> None:
+    """rl-zoo3's --env-kwargs replaces the YAML's: the runner merges them (mutual keeps equal_clusters)."""
+    run = Run(campaign.SPECS["F3/mutual"], seed=3)
+    argv = campaign.train_argv(run, SMOKE, Path("logs"))
+    at = argv.index("--env-kwargs")
+    assert argv[at + 1 : at + 3] == ["equal_clusters:True", "duration_s:10.0"]
+    assert argv[argv.index("--seed") + 1] == "3" and argv[argv.index("--eval-freq") + 1] == "-1"
+    assert argv[argv.index("--n-timesteps") + 1] == "60"  # 2 episodes × 10 steps × 3 UAVs
+    paper = campaign.train_argv(Run(campaign.SPECS["F1/sdqn_lr0.01"], 0), campaign.PAPER, Path("logs"))
+    assert paper[paper.index("--n-timesteps") + 1] == "162000"  # 300 × 180 × 3
+    assert paper[paper.index("--save-freq") + 1] == "5400"  # every 10 episodes
+    assert paper[paper.index("-params") + 1] == "learning_rate:0.01"
+
+
+def test_run_table_covers_every_figure() -> None:
+    paper = campaign.select_runs(None, campaign.PAPER, 5, 3)
+    keys = {r.spec.key for r in paper}
+    assert all(key in keys for runs in campaign.FIGURE_RUNS.values() for key in runs)
+    seeds = {r.spec.key: 0 for r in paper}
+    for r in paper:
+        seeds[r.spec.key] += 1
+    assert seeds["F1/sdqn"] == 5 and seeds["F5/greedy"] == 1 and seeds["F4/sdqn_U4K10_v20_p23"] == 3
+    smoke_keys = {r.spec.key for r in campaign.select_runs(None, SMOKE, 2, 2)}
+    assert all(any(k in smoke_keys for k in runs) for runs in campaign.FIGURE_RUNS.values())
+
+
+# ---------------------------------------------------------------------- F6 simulation
+def test_outage_extremes() -> None:
+    """A huge P_max never misses QoS; a tiny one always does (one user: its SNR alone decides)."""
+    rng = np.random.default_rng(0)
+    loud = worst_user_outage(
+        rng, ScenarioConfig(max_tx_power_dbm=80.0), (1, 2), (0.5,), n_draws=5, n_fading=20
+    )
+    quiet = worst_user_outage(
+        rng, ScenarioConfig(max_tx_power_dbm=-60.0), (1, 2), (0.5,), n_draws=5, n_fading=20
+    )
+    assert loud.shape == (1, 2, 5) and np.all(loud == 0.0)
+    assert np.all(quiet == 1.0)
+
+
+# ---------------------------------------------------------------------- evaluation protocol
+def test_evaluation_episodes_are_the_same_every_time() -> None:
+    """Two evaluations of a deterministic policy give the same episodes (fresh envs, fixed seeds).
+
+    An env reset a second time with the same seed skips the street-map draw and plays another episode;
+    the evaluation must not reuse envs.
+    """
+    first = evaluate("greedy", {"duration_s": 4.0}, n_episodes=2)
+    second = evaluate("greedy", {"duration_s": 4.0}, n_episodes=2)
+    np.testing.assert_array_equal(first.throughput_mb, second.throughput_mb)
+    assert first.sum_rate_kbps.shape == (2, 4)
+    np.testing.assert_allclose(first.throughput_mb, first.sum_rate_kbps.sum(axis=1) / 1e3)  # Σ_t R(t)·1 s, Mb
+    assert first.throughput_mb[0] != first.throughput_mb[1]  # two different episodes
