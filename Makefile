@@ -34,6 +34,11 @@ DEVICE ?= cpu
 THREADS ?= 1
 # Extra rl-zoo3 flags, e.g. ARGS='-params learning_rate:0.01'.
 ARGS ?=
+# 1: load models with SB3's unpickling `load` (enjoy, RESUME) and read run folders as rl-zoo3 does.
+# Only for files you trust: by default nothing in a zip is unpickled (README "Reliability").
+UNSAFE_LOAD ?=
+# soak: random valid turns over hypothesis-generated configs, every env invariant checked per turn.
+SOAK_TURNS ?= 1000000
 # enjoy: run id (0 = latest), turns to play (540 = one episode), optional GIF.
 EXP_ID ?= 0
 ENJOY_STEPS ?= 540
@@ -53,9 +58,10 @@ $(error unknown ALGO '$(ALGO)'; valid ALGOs (zoo_configs/*.yml): $(ALGOS))
 endif
 endif
 
-ZOO_ARGS = --algo $(ALGO) --env $(ENV_ID) --gym-packages envs --device $(DEVICE) --num-threads $(THREADS)
+ZOO_ARGS = --algo $(ALGO) --env $(ENV_ID) --gym-packages envs --device $(DEVICE) --num-threads $(THREADS) \
+	$(if $(filter-out 0,$(UNSAFE_LOAD)),--unsafe-load)
 
-.PHONY: help venv test lint format train tensorboard enjoy tune bench
+.PHONY: help venv test lint format train tensorboard enjoy tune bench soak
 
 help: ## list targets and variables
 	@echo "Targets:"
@@ -64,7 +70,7 @@ help: ## list targets and variables
 	@echo "Variables (defaults): ALGO=$(ALGO) SEED=$(SEED) N_TIMESTEPS=$(N_TIMESTEPS) RESUME=<zip|latest>"
 	@echo "  EVAL_FREQ=$(EVAL_FREQ) EVAL_EPISODES=$(EVAL_EPISODES) SAVE_FREQ=$(SAVE_FREQ) DEVICE=$(DEVICE)"
 	@echo "  LOG_DIR=$(LOG_DIR) TB_DIR=$(TB_DIR) ANIMATION=<out.gif> STORAGE=$(STORAGE) N_TRIALS=$(N_TRIALS)"
-	@echo "  ARGS=<extra rl-zoo3 flags>"
+	@echo "  ARGS=<extra rl-zoo3 flags> UNSAFE_LOAD=1 (trusted files only) SOAK_TURNS=$(SOAK_TURNS)"
 
 $(VENV_STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -108,3 +114,31 @@ tune: $(VENV_STAMP) ## Optuna search for ALGO, study "<ALGO>_<ENV_ID>" in STORAG
 bench: $(VENV_STAMP) ## env and learner speed benchmarks
 	$(PY) benchmarks/bench_env.py
 	$(PY) benchmarks/bench_dqn.py
+
+soak: $(VENV_STAMP) ## SOAK_TURNS (10⁶) random valid turns over generated configs, env invariants checked every turn
+	$(PY) benchmarks/soak.py --turns $(SOAK_TURNS)
+
+# --- results report (experiments/, DESIGN §11–12) -------------------------------------------------
+# `make figures`: every run of F1–F6 and T1 (finished runs are skipped: stop and rerun at will; other
+# processes or machines sharing RESULTS join in), then docs/figures/* and docs/RESULTS.md.
+BUDGET ?= paper
+SEEDS ?= 5
+F4_SEEDS ?= 3
+JOBS ?= 2
+RESULTS ?= results
+DOCS ?= docs
+FIGURES_ARGS ?=
+# The smoke never touches RESULTS/DOCS (both are ignored by git under results/).
+SMOKE_RESULTS ?= results/smoke
+SMOKE_DOCS ?= results/smoke-docs
+
+.PHONY: figures figures-smoke
+
+figures: $(VENV_STAMP) ## results campaign (BUDGET=paper SEEDS=5 F4_SEEDS=3 JOBS=2, resumable) + docs/RESULTS.md
+	$(PY) -m experiments $(if $(filter paper smoke,$(BUDGET)),--budget $(BUDGET),--episodes $(BUDGET)) \
+		--seeds $(SEEDS) --f4-seeds $(F4_SEEDS) -j $(JOBS) --results $(RESULTS) --docs $(DOCS) $(FIGURES_ARGS)
+
+figures-smoke: $(VENV_STAMP) ## the whole figures pipeline at a tiny budget (< 1 min), then check every output
+	rm -rf $(SMOKE_RESULTS) $(SMOKE_DOCS)
+	$(PY) -m experiments --budget smoke -j $(JOBS) --results $(SMOKE_RESULTS) --docs $(SMOKE_DOCS)
+	$(PY) -m experiments.check $(SMOKE_DOCS)

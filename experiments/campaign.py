@@ -17,19 +17,21 @@
 ``LOCK``            claim of a running run (``os.open(O_CREAT | O_EXCL)``): other processes skip it
 ==================  ==========================================================================
 
-Training goes through ``sb3_sdqn.train.main`` (what ``make train`` / ``python -m sb3_sdqn.train`` run),
-called in a fresh worker process per run with rl-zoo3's own flags; evaluation is
+Training goes through ``sb3_sdqn.train.main`` (what ``make train`` / ``python -m sb3_sdqn.train`` run)
+with rl-zoo3's own flags (``spec.json`` holds the equivalent command line); evaluation is
 :mod:`experiments.evaluation` on the saved checkpoints. There is no second training loop.
+``python -m experiments.campaign --worker <run folder>`` redoes one run by hand.
 
 Runs that several figures share (SDQN with the paper's settings is the NOMA curve of F1, the
 re-clustering curve of F3, the SDQN-3D curve of F5, the (3, 6) / 10 m/s / 29 dBm point of F4 and the
 model of F2) are trained once, under the figure listed in :data:`RUNS`; :data:`FIGURE_RUNS` says which
 runs each figure reads. Identical configurations trained twice would differ only by noise.
 
-Concurrency: ``-j N`` runs N workers at once; several campaign processes (or machines sharing the
-folder) may run at the same time: each run is claimed with an exclusive lock file, so no run is done
-twice. A lock left by a killed process on this host (its pid is gone) is broken automatically; one
-from another host needs ``--force``.
+Concurrency: ``-j N`` keeps N worker processes busy (one torch thread each); several campaign processes
+(or machines sharing the folder) may run at the same time: each run is claimed with an exclusive lock
+file, so no run is done twice. A lock left by a killed campaign on this host (its pid is gone) is broken
+automatically; one from another host needs ``--force``. Ctrl-C or SIGTERM stops the workers and frees
+their runs; an unfinished run restarts from scratch next time (a paper-budget run is minutes long).
 """
 
 from __future__ import annotations
@@ -40,6 +42,7 @@ import dataclasses
 import json
 import os
 import platform
+import signal
 import socket
 import sys
 import tempfile
@@ -698,7 +701,7 @@ def _pool_task(folder: str) -> bool:
         try:
             worker(Path(folder))
             ok = True
-        except Exception:
+        except (Exception, SystemExit):  # sb3_sdqn.train reports a failure as SystemExit(code)
             traceback.print_exc()
         finally:
             sys.stdout.flush()
@@ -825,8 +828,11 @@ def run_campaign(
     for run in runs:  # before anything starts: results of two budgets never mix
         if is_done(run.folder(results)):
             _check_budget(run.folder(results), budget)
+    # Inherited by the spawned workers: one thread each (set before torch is imported), unbuffered logs,
+    # and sb3_sdqn.train's traceback on a failure (in worker.log) instead of a one-line summary.
     for name, value in {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "PYTHONUNBUFFERED": "1"}.items():
-        os.environ[name] = value  # inherited by the spawned workers before they import torch
+        os.environ[name] = value
+    os.environ.setdefault("SB3_SDQN_TRACEBACK", "1")
     started, outcomes, pending = time.time(), [], list(runs)
     in_flight: dict[Any, tuple[Run, Path, float]] = {}
     pool = _Pool(jobs)
@@ -834,7 +840,11 @@ def run_campaign(
         while pending or in_flight:
             while pending and len(in_flight) < jobs:
                 run = pending.pop(0)
-                folder = _start(run, budget, results, force, keep_checkpoints)
+                try:
+                    folder = _start(run, budget, results, force, keep_checkpoints)
+                except Exception as exc:  # e.g. an invalid config: this run fails, the campaign goes on
+                    _report(outcomes, Outcome(run, "failed", 0.0, f"{type(exc).__name__}: {exc}"))
+                    continue
                 if folder is None:
                     _report(outcomes, Outcome(run, "skipped" if is_done(run.folder(results)) else "locked"))
                 else:
@@ -877,6 +887,10 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     return args
 
 
+def _interrupt(signum: int, frame: Any) -> None:
+    raise KeyboardInterrupt(f"signal {signum}")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = parse_args(argv)
     if args.worker is not None:
@@ -886,6 +900,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             traceback.print_exc()
             return 1
         return 0
+    signal.signal(signal.SIGTERM, _interrupt)  # a scheduler's kill cleans up like Ctrl-C
     budget = budget_for(args.budget, args.episodes)
     figures = None if args.only is None else [f.strip() for f in args.only.split(",") if f.strip()]
     runs = select_runs(figures, budget, args.seeds, args.f4_seeds)

@@ -88,7 +88,10 @@ def _numeric_problems(name: str, table: pd.DataFrame, columns: tuple[str, ...], 
 def _check_csv(path: Path, name: str, strict: bool) -> list[str]:
     if not path.is_file():
         return [f"{path}: missing"]
-    table = pd.read_csv(path)
+    try:
+        table = pd.read_csv(path)
+    except pd.errors.EmptyDataError:
+        return [f"{path}: empty file (no header)"]
     missing = [c for c in COLUMNS[name] if c not in table.columns]
     if missing:
         return [f"{path}: missing columns {missing}"]

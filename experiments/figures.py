@@ -573,9 +573,10 @@ def figure_f5(results: Results, out: Path) -> FigureInfo:
 
 
 # ---------------------------------------------------------------------- F6
-def _outage_table(outage: pd.DataFrame) -> pd.DataFrame:
+def _outage_table(outage: pd.DataFrame | None) -> pd.DataFrame:
     rows = []
-    for (access, rho, n), group in outage.groupby(["access", "split_ratio", "cluster_size"]):
+    groups = [] if outage is None else outage.groupby(["access", "split_ratio", "cluster_size"])
+    for (access, rho, n), group in groups:
         values = group["worst_user_outage"].to_numpy()
         est = stats.mean_ci(values)
         rows.append([access, rho, n, len(values), est.value, values.min(), values.max(), est.low, est.high])
@@ -586,7 +587,7 @@ def _outage_table(outage: pd.DataFrame) -> pd.DataFrame:
 def figure_f6(results: Results, out: Path) -> FigureInfo:
     runs = results.get("F6/outage")
     fig, ax = _figure()
-    table = _outage_table(runs[0].table("outage.csv")) if runs else pd.DataFrame()
+    table = _outage_table(runs[0].table("outage.csv") if runs else None)
     for (access, rho), group in table.groupby(["access", "split_ratio"]) if len(table) else []:
         err = np.vstack(
             [group["mean_outage"] - group["min_outage"], group["max_outage"] - group["mean_outage"]]

@@ -250,6 +250,21 @@ def _definitions() -> list[str]:
     ]
 
 
+def _commands(
+    name: str, results: Results, budget: Mapping[str, Any] | None, seeds: int, f4: int
+) -> list[str]:
+    """The campaign command of one item, and the training command of each of its runs (seed 0)."""
+    lines = ["Commands (the campaign for this item, then each training run it needs):", "", "```bash"]
+    lines.append(campaign_command(budget, seeds, f4, name))
+    for key in dict.fromkeys(FIGURE_RUNS.get(name, ())):
+        runs = results.get(key)
+        if not runs or "train_command" not in runs[0].meta:
+            continue
+        command = runs[0].meta["train_command"].replace(str(ROOT) + "/", "")
+        lines += [f"# {key}, seed {runs[0].seed} (other seeds: --seed k):", command]
+    return [*lines, "```", ""]
+
+
 def _figure_section(
     info: FigureInfo, results: Results, budget: Mapping[str, Any] | None, seeds: int, f4: int
 ) -> list[str]:
@@ -257,17 +272,7 @@ def _figure_section(
     if info.png.endswith(".png"):
         lines += [f"![{info.title}](figures/{info.png})", ""]
     lines += [info.caption, "", f"Data: [`figures/{info.csv}`](figures/{info.csv}).", ""]
-    lines += ["Commands:", "", "```bash", campaign_command(budget, seeds, f4, info.id)]
-    shown = set()
-    for key in FIGURE_RUNS.get(info.id, ()):
-        runs = results.get(key)
-        if key in shown or not runs or "train_command" not in runs[0].meta:
-            continue
-        shown.add(key)
-        command = runs[0].meta["train_command"].replace(str(ROOT) + "/", "")
-        lines.append(f"# {key}, seed {runs[0].seed} (other seeds: --seed k):")
-        lines.append(command)
-    return [*lines, "```", ""]
+    return lines + _commands(info.id, results, budget, seeds, f4)
 
 
 def write_report(
@@ -302,8 +307,9 @@ def write_report(
         "",
         t1,
         'The sensitivity row S1 repeats C7 with `channel="paper"` (DESIGN §4: eq. 3 as printed, which both '
-        "reference codes run).",
+        "reference codes run). Data: [`figures/T1.csv`](figures/T1.csv).",
         "",
+        *_commands("T1", results, budget, seeds, f4_seeds),
         *_definitions(),
         *_losses_section(results),
         "## Figures",

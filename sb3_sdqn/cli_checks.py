@@ -135,7 +135,7 @@ def read_config(path: str | os.PathLike, env_id: str) -> dict[str, Any]:
     try:
         content = yaml.safe_load(path.read_text())
     except (yaml.YAMLError, UnicodeDecodeError, OSError) as e:
-        raise CLIError(f"--conf-file {path}: not valid YAML: {e}") from None
+        raise CLIError(f"--conf-file {path}: not valid YAML{_yaml_error(e)}") from None
     if not isinstance(content, dict):
         raise CLIError(f"--conf-file {path}: expected a mapping of env ids to hyperparameters")
     section = content.get(env_id, content.get("default"))
@@ -149,6 +149,14 @@ def read_config(path: str | os.PathLike, env_id: str) -> dict[str, Any]:
     if env_kwargs is not None and not isinstance(env_kwargs, dict):
         raise CLIError(f"--conf-file {path}: env_kwargs is {env_kwargs!r}, expected a mapping")
     return section
+
+
+def _yaml_error(e: Exception) -> str:
+    """`` at line L, column C: <problem>`` for a YAML syntax error, else ``: <error>``."""
+    mark = getattr(e, "problem_mark", None)
+    if isinstance(e, yaml.MarkedYAMLError) and mark is not None:
+        return f" at line {mark.line + 1}, column {mark.column + 1}: {e.problem}"
+    return f": {e}"
 
 
 def import_packages(packages: Iterable[str]) -> None:
@@ -198,7 +206,9 @@ def check_trained_agent(path: str | os.PathLike, algo_class: type | None, env: A
         read_zip(path)  # readable and complete, weights plain tensors (nothing unpickled)
         check_action_space(path, env.action_space)
         return
-    load_safe(path, algo_class, env=env)
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    load_safe(path, algo_class, env=DummyVecEnv([lambda: env]))  # a VecEnv: SB3 prints no wrapping notes
 
 
 # ---------------------------------------------------------------------- a run folder from elsewhere
@@ -219,17 +229,23 @@ _RestrictedLoader.add_constructor(
 )
 
 
-def read_run_yaml(path: Path) -> Any:
-    """Read a run folder's YAML with no object construction beyond ordered dicts and tuples."""
+def read_run_yaml(path: Path, trusted: bool = False) -> Any:
+    """Read a run folder's YAML with no object construction beyond ordered dicts and tuples.
+
+    ``trusted``: read it as rl-zoo3 does (``yaml.UnsafeLoader``), for ``--unsafe-load``.
+    """
+    loader = yaml.UnsafeLoader if trusted else _RestrictedLoader
     try:
-        return yaml.load(path.read_text(), Loader=_RestrictedLoader)  # a SafeLoader: no arbitrary tags
+        return yaml.load(
+            path.read_text(), Loader=loader
+        )  # _RestrictedLoader: a SafeLoader, no arbitrary tags
     except yaml.constructor.ConstructorError as e:
         raise CLIError(
             f"{path}: refusing a YAML tag that builds a Python object ({e.problem}); "
             "pass --unsafe-load (UNSAFE_LOAD=1) only if you trust this run folder"
         ) from None
     except (yaml.YAMLError, UnicodeDecodeError, OSError) as e:
-        raise CLIError(f"{path}: not valid YAML: {e}") from None
+        raise CLIError(f"{path}: not valid YAML{_yaml_error(e)}") from None
 
 
 def _named_classes(entry: Any) -> list[str]:
@@ -243,6 +259,13 @@ def _named_classes(entry: Any) -> list[str]:
     if isinstance(entry, list):
         return [name for item in entry for name in _named_classes(item)]
     return [repr(entry)]
+
+
+def read_run_config(stats_path: str | os.PathLike) -> dict[str, Any]:
+    """A trusted run folder's ``config.yml`` as rl-zoo3 reads it (``--unsafe-load``), or ``{}``."""
+    path = Path(stats_path) / "config.yml"
+    content = read_run_yaml(path, trusted=True) if path.is_file() else None
+    return dict(content) if isinstance(content, dict) else {}
 
 
 def check_run_folder(stats_path: str | os.PathLike) -> dict[str, Any]:

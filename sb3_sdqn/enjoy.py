@@ -8,6 +8,17 @@ and takes one flag of its own:
     record the first episode (or the part played, if ``-n`` ends it early) as a GIF; the env is made
     with ``render_mode="rgb_array"``.
 
+``--unsafe-load``
+    load the model with SB3's ``load`` and let rl-zoo3 read the run folder as it does. By default the
+    zip is read by the safe loader (:func:`sb3_sdqn.safe_load.load_safe`: nothing in it is unpickled)
+    and the run folder is checked first (:func:`sb3_sdqn.cli_checks.check_run_folder`: no Python
+    YAML tags, no ``eval``'d ``normalize``, wrappers from trusted packages only, no pickles), because
+    a model shared by someone else can otherwise run their code. Use it only for files you trust.
+
+Every input is checked before the episode starts (algorithm, env, run folder and model, that the
+model's action space is the env's, the animation folder); bad input is one line on stderr
+(``sb3_sdqn.enjoy: error: ...``) and exit code 2.
+
 ``--no-render`` is always passed (rl-zoo3 would otherwise open a "human" window). Example::
 
     python -m sb3_sdqn.enjoy --algo sdqn --env UAVNoma-v0 --gym-packages envs -f logs \\
@@ -17,14 +28,24 @@ and takes one flag of its own:
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
 import os
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 import rl_zoo3.enjoy
+import rl_zoo3.utils
+from huggingface_sb3 import EnvironmentName
 
+from sb3_sdqn import cli_checks
+from sb3_sdqn.cli_checks import CLIError
+from sb3_sdqn.train import UNSAFE_FLAG, _allow_listed, _check_env_id, _Parser, _store_dict
 from sb3_sdqn.wrappers import ANIMATION_ENV_VAR, REPORT_ENV_VAR
-from sb3_sdqn.zoo import register
+from sb3_sdqn.zoo import register, safe_loading
+
+PROG = "sb3_sdqn.enjoy"
 
 RGB_ARRAY = "render_mode:'rgb_array'"  # rl-zoo3's StoreDict syntax: key:<python expression>
 
@@ -45,17 +66,94 @@ def enjoy_args(argv: Sequence[str]) -> tuple[list[str], str | None]:
     return rest, known.animation
 
 
-def main(argv: Sequence[str] | None = None) -> None:
-    """Register, then run ``rl_zoo3.enjoy.enjoy()`` on ``argv`` (default: ``sys.argv[1:]``)."""
-    args, animation = enjoy_args(sys.argv[1:] if argv is None else argv)
+def preflight(argv: Sequence[str], animation: str | None, unsafe: bool) -> None:
+    """Check an ``enjoy`` run's inputs (after :func:`register`); raise :class:`CLIError`."""
+    parser = _Parser(add_help=False, allow_abbrev=False)
+    parser.add_argument("--algo", default="ppo")
+    parser.add_argument("--env", default="CartPole-v1")
+    parser.add_argument("-f", "--folder", default="rl-trained-agents")
+    parser.add_argument("--exp-id", type=int, default=0)
+    parser.add_argument("--load-best", action="store_true")
+    parser.add_argument("--load-checkpoint", type=int, default=None)
+    parser.add_argument("--load-last-checkpoint", action="store_true")
+    parser.add_argument("--gym-packages", nargs="+", default=[])
+    parser.add_argument("--env-kwargs", nargs="+", default=None)
+    parser.add_argument("--reward-log", default="")
+    args, _ = parser.parse_known_args(list(argv))
+    algos = list(rl_zoo3.utils.ALGOS)
+    if args.algo not in algos:
+        raise CLIError(
+            f"argument --algo: invalid choice: {args.algo!r} (choose from {', '.join(map(repr, algos))})"
+        )
+    cli_checks.import_packages(args.gym_packages)
+    _check_env_id(args.env)
+    algo_class = rl_zoo3.utils.ALGOS[args.algo]
+    if not unsafe and _allow_listed(algo_class) is None:
+        raise CLIError(
+            f"--algo {args.algo} ({algo_class.__name__}) has no safe loader; pass {UNSAFE_FLAG} "
+            "(UNSAFE_LOAD=1) only if you trust the model file"
+        )
+    env_name = EnvironmentName(args.env)
+    try:
+        with contextlib.redirect_stdout(io.StringIO()):  # its "Loading latest experiment" note comes later
+            _, model_path, log_path = rl_zoo3.utils.get_model_path(
+                args.exp_id,
+                args.folder,
+                args.algo,
+                env_name,
+                args.load_best,
+                args.load_checkpoint,
+                args.load_last_checkpoint,
+            )
+    except (AssertionError, ValueError) as e:
+        raise CLIError(
+            f"no model to play for --algo {args.algo} --env {args.env} in {args.folder}: {e}"
+        ) from None
+    stats_path = Path(log_path) / env_name
+    config = cli_checks.read_run_config(stats_path) if unsafe else cli_checks.check_run_folder(stats_path)
+    env_kwargs = dict(config.get("env_kwargs") or {})
+    run_args = stats_path / "args.yml"
+    if run_args.is_file():
+        saved = cli_checks.read_run_yaml(run_args, trusted=unsafe) or {}
+        if isinstance(saved, dict) and saved.get("env_kwargs") is not None:
+            env_kwargs = dict(saved["env_kwargs"])
+    env_kwargs.update(_store_dict("--env-kwargs", args.env_kwargs) or {})
+    env = cli_checks.make_env(args.env, env_kwargs)
+    try:
+        cli_checks.check_trained_agent(model_path, _allow_listed(algo_class), env, unsafe)
+    finally:
+        env.close()
+    if animation is not None:
+        if Path(animation).suffix.lower() != ".gif":
+            raise CLIError(f"--animation {animation}: expected a .gif path")
+        cli_checks.check_writable_folder("--animation", Path(animation).parent)
+    if args.reward_log:
+        cli_checks.check_writable_folder("--reward-log", args.reward_log)
+
+
+def _enjoy(argv: list[str]) -> None:
+    unsafe = UNSAFE_FLAG in argv
+    args, animation = enjoy_args([a for a in argv if a != UNSAFE_FLAG])
+    register()
     if {"-h", "--help"} & set(args):
-        print("sb3_sdqn.enjoy also takes --animation PATH.gif (records the first episode).\n")
+        print(
+            f"sb3_sdqn.enjoy: also --animation PATH.gif (record the first episode) and {UNSAFE_FLAG} "
+            "(SB3's unpickling load, for trusted files); rl-zoo3's flags follow.\n"
+        )
+    else:
+        preflight(args, animation, unsafe)
     os.environ[REPORT_ENV_VAR] = "1"
     if animation is not None:
         os.environ[ANIMATION_ENV_VAR] = animation
-    register()
     sys.argv = [sys.argv[0], *args]
-    rl_zoo3.enjoy.enjoy()
+    with safe_loading(enabled=not unsafe):
+        rl_zoo3.enjoy.enjoy()
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    """Check the inputs, register, then run ``rl_zoo3.enjoy.enjoy()`` on ``argv`` (default: argv[1:])."""
+    args = list(sys.argv[1:] if argv is None else argv)
+    cli_checks.run_cli(PROG, lambda: _enjoy(args))
 
 
 if __name__ == "__main__":

@@ -2,27 +2,35 @@
 
 One Q-network and one replay buffer per agent. The env says which agent acts through a
 ``Discrete(n_agents)`` observation key (``"agent"`` by default). At each env step the acting agent's
-transition goes to its own buffer, and its network takes the gradient step(s) on a batch from that
-buffer only, so the total compute equals ``MaskedSharedDQN``'s (same ``gradient_steps``,
-``batch_size``, ``learning_starts``, ``target_update_interval`` and exploration). Target networks are
-synced together.
+network takes the gradient step(s) on a batch from its own buffer only, so the total compute equals
+``MaskedSharedDQN``'s (same ``gradient_steps``, ``batch_size``, ``learning_starts``,
+``target_update_interval`` and exploration). Target networks are synced together.
+
+Independent learners: for agent i the other agents are part of the environment. In a turn-based env
+(DESIGN §2: agents act in turns, one env step is one agent's decision) agent i's transition links its
+OWN consecutive turns k and k + m (m = U turns in a round-robin order):
+``(s_k, a_k, R = Σ_{j<m} γ^j r_{k+j}, s_{k+m}, γ^m)``. Every counter counts turns, so m turns are
+discounted by γ^m (DESIGN §10). ``PerAgentReplayBuffer`` builds these transitions from the
+per-turn ones SB3 hands it and returns ``discounts = γ^m`` per sample, which
+``MaskedSharedDQN._masked_target`` uses instead of γ. The bootstrap ``max Q_target(s_{k+m})`` is
+then agent i's own target network (``s_{k+m}`` is agent i's view, routed by its agent key).
 
 Design: ``MaskedSharedDQN.train`` is reused unchanged. The policy's Q-network is a
 ``MultiAgentQNetwork`` that routes each observation row to its agent's ``MaskedQNetwork``, and the
-replay buffer is a ``PerAgentReplayBuffer`` that routes ``add`` by agent and ``sample``s from the
-buffer of the agent that acted last. The bootstrap ``Q_target(s')`` is routed by ``s'``'s own agent
-key, i.e. in a turn-based env it is the next agent's target network that values the next state
-(the serialized-MDP view DESIGN §2 takes for SDQN too).
+replay buffer is a ``PerAgentReplayBuffer`` that ``sample``s from the buffer of the agent that acted
+last.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any, ClassVar, TypeVar
 
 import numpy as np
 import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.buffers import BaseBuffer, DictReplayBuffer
+from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import DictReplayBufferSamples, MaybeCallback, PyTorchObs
 from stable_baselines3.common.vec_env import VecNormalize
@@ -117,18 +125,92 @@ class IndependentDQNPolicy(MaskedDQNPolicy):
         return {**super()._get_constructor_parameters(), "agent_key": self.agent_key}
 
 
+class AgentReplayBuffer(DictReplayBuffer):
+    """One agent's buffer: a one-env ``DictReplayBuffer`` that also stores each transition's discount.
+
+    ``sample`` returns ``discounts`` (``[batch, 1]``, γ^m for a transition spanning m turns).
+    ``dones`` are stored as given (the caller already turned a truncation into ``done = 0``).
+    """
+
+    def __init__(
+        self,
+        buffer_size: int,
+        observation_space: spaces.Dict,
+        action_space: spaces.Space,
+        device: th.device | str = "auto",
+    ) -> None:
+        super().__init__(buffer_size, observation_space, action_space, device, 1, False, False)
+        self.discounts = np.zeros((self.buffer_size, 1), dtype=np.float32)
+
+    def add_transition(
+        self,
+        obs: dict[str, np.ndarray],
+        next_obs: dict[str, np.ndarray],
+        action: np.ndarray,
+        reward: float,
+        done: bool,
+        discount: float,
+    ) -> None:
+        """Store one transition (``obs``/``next_obs`` rows of shape ``[1, ...]``)."""
+        self.discounts[self.pos, 0] = discount
+        # fresh dicts: DictReplayBuffer.add rebinds Discrete keys in the dict it is given
+        self.add(dict(obs), dict(next_obs), action, np.array([reward]), np.array([float(done)]), [{}])
+
+    def _get_samples(  # type: ignore[override]
+        self, batch_inds: np.ndarray, env: VecNormalize | None = None
+    ) -> DictReplayBufferSamples:
+        samples = super()._get_samples(batch_inds, env)
+        return samples._replace(discounts=self.to_torch(self.discounts[batch_inds]))  # [batch, 1]
+
+
+@dataclass
+class _Pending:
+    """An agent's transition still collecting the rewards of the other agents' turns."""
+
+    obs: dict[str, np.ndarray]  # the agent's view at its turn, rows [1, ...]
+    action: np.ndarray  # [1]
+    reward: float  # Σ_{j<m} γ^j r_{k+j} so far
+    discount: float  # γ^m, m = turns covered so far
+
+
 class PerAgentReplayBuffer(DictReplayBuffer):
-    """One ``DictReplayBuffer`` (capacity ``buffer_size`` each) per agent, routed by ``obs[agent_key]``.
+    """One ``AgentReplayBuffer`` (capacity ``buffer_size`` each) per agent, for independent learners.
 
-    ``add`` stores each env's transition in the buffer of the agent that acted (the agent of
-    ``obs``, not of ``next_obs``). ``sample`` draws from the buffer of an agent that acted since
-    the last training round, newest first, so with one env and ``train_freq=1`` it is the agent
-    that just acted. With several (``train_freq = k`` steps and ``gradient_steps = k``, or
-    ``n_envs > 1``) it cycles through them, the start rotating by round, so each gradient step
-    uses one agent's transitions only and every acting agent gets its share.
+    ``add`` gets SB3's per-turn transitions ``(s_k, a_k, r_k, s_{k+1})``, where ``s_{k+1}`` is the
+    next agent's view, and turns them into each agent's own transitions. Per env it keeps one
+    pending transition per agent: ``(s_k, a_k)`` of agent i's last turn with the discounted sum
+    ``R = Σ_j γ^j r_{k+j}`` of the rewards since then. When agent i acts again at turn k + m, the
+    pending transition is completed with next obs = agent i's view ``s_{k+m}``, ``done = 0`` and
+    discount γ^m, and stored in agent i's buffer. Pending transitions are never sampled.
 
+    At an episode end (SB3 puts the terminal observation in ``next_obs``):
+
+    - terminated (or truncated with ``handle_timeout_termination=False``): every pending transition
+      of that env is completed with ``done = 1`` and next obs = the terminal observation (whatever
+      agent's view it is: with ``done = 1`` its value is multiplied by 0).
+    - truncated (``infos["TimeLimit.truncated"]``, SB3's timeout handling): the pending transition
+      of the agent whose view the terminal observation is (its ``agent_key``) is completed with
+      ``done = 0``, bootstrapping from that agent's own network. The other pending transitions are
+      DROPPED: their agent's next view never came, and bootstrapping one agent's value from
+      another agent's view would couple the learners again. A truncated episode thus loses up to
+      U − 1 transitions (DESIGN §2: the UAV env ends by termination, not truncation).
+
+    ``sample`` draws from the buffer of an agent that acted since the last training round, newest
+    first, so with one env and ``train_freq=1`` it is the agent that just acted. With several
+    (``train_freq = k`` steps and ``gradient_steps = k``, or ``n_envs > 1``) it cycles through them,
+    the start rotating by round, so each gradient step uses one agent's transitions only and every
+    acting agent gets its share. An agent with no complete transition yet (its first turns) is
+    skipped for the next one in that cycle, else any agent with data.
+
+    The pending transitions are dropped when the buffer is pickled (``save_replay_buffer``,
+    ``copy.deepcopy``) and when ``IndependentDQN.learn`` resets the env: they belong to an episode
+    that the next ``learn`` does not continue. Dropping one is always safe (the agent's next turn
+    starts a new one); it loses at most one transition per agent and env.
+
+    :param gamma: discount per turn (``IndependentDQN`` passes its ``gamma``).
     :param agent_key: observation key (``Discrete(n_agents)``) telling which agent acts.
-    Other arguments: as ``DictReplayBuffer``.
+    Other arguments: as ``DictReplayBuffer``. With ``VecNormalize`` reward scaling, the (linear)
+    scale and the clip apply to the sum R at sampling time.
     """
 
     def __init__(
@@ -140,21 +222,23 @@ class PerAgentReplayBuffer(DictReplayBuffer):
         n_envs: int = 1,
         optimize_memory_usage: bool = False,
         handle_timeout_termination: bool = True,
+        gamma: float = 0.99,
         agent_key: str = "agent",
     ) -> None:
         if optimize_memory_usage:
             raise ValueError("optimize_memory_usage=True: DictReplayBuffer does not support it; use False")
+        if not 0.0 <= gamma <= 1.0:
+            raise ValueError(f"gamma={gamma}: must be in [0, 1]")
         n_agents = _check_agent_key(observation_space, agent_key)
         BaseBuffer.__init__(self, buffer_size, observation_space, action_space, device, n_envs=n_envs)
         self.agent_key = agent_key
+        self.gamma = float(gamma)
         self.optimize_memory_usage = False
         self.handle_timeout_termination = handle_timeout_termination
         self.buffers = [
-            DictReplayBuffer(
-                buffer_size, observation_space, action_space, device, 1, False, handle_timeout_termination
-            )
-            for _ in range(n_agents)
+            AgentReplayBuffer(buffer_size, observation_space, action_space, device) for _ in range(n_agents)
         ]
+        self._pending: list[dict[int, _Pending]] = [{} for _ in range(n_envs)]  # per env, by agent
         self.recent_agents: list[int] = []  # agents that acted since the last training round
         self.last_sampled_agent: int | None = None
         self._n_sampled = 0  # batches drawn in the current training round
@@ -171,6 +255,10 @@ class PerAgentReplayBuffer(DictReplayBuffer):
         for buffer in self.__dict__.get("buffers", ()):
             buffer.device = value
 
+    def __getstate__(self) -> dict[str, Any]:
+        """Why: a pickled buffer outlives its episode; pending transitions are dropped (class docstring)."""
+        return {**self.__dict__, "_pending": [{} for _ in range(self.n_envs)]}
+
     def add(  # type: ignore[override]
         self,
         obs: dict[str, np.ndarray],
@@ -180,33 +268,67 @@ class PerAgentReplayBuffer(DictReplayBuffer):
         done: np.ndarray,
         infos: list[dict[str, Any]],
     ) -> None:
+        """One turn per env: complete the acting agent's pending transition, start its new one."""
         agents = np.asarray(obs[self.agent_key]).reshape(-1).astype(np.int64).tolist()  # [n_envs]
         if self._n_sampled:  # a training round has ended: a new round starts with these agents
             self.recent_agents, self._n_sampled = [], 0
             self._n_rounds += 1
         self.recent_agents.extend(agents)
         del self.recent_agents[:-_MAX_RECENT]  # bounded during a long warm-up
-        if self.n_envs == 1:
-            self.buffers[agents[0]].add(obs, next_obs, action, reward, done, infos)
-            return
-        for i, agent in enumerate(agents):
-            row = slice(i, i + 1)
-            self.buffers[agent].add(
-                {k: v[row] for k, v in obs.items()},
-                {k: v[row] for k, v in next_obs.items()},
-                np.asarray(action)[row],
-                np.asarray(reward)[row],
-                np.asarray(done)[row],
-                infos[row],
-            )
+        action = np.asarray(action)
+        reward = np.asarray(reward, dtype=np.float64).reshape(-1)  # [n_envs]
+        done = np.asarray(done).reshape(-1)  # [n_envs]
+        for env, agent in enumerate(agents):
+            row = slice(env, env + 1)
+            view = {k: np.array(v[row]) for k, v in obs.items()}  # agent's view s_k, rows [1, ...]
+            pending = self._pending[env]
+            own = pending.pop(agent, None)
+            if own is not None:  # agent's previous turn: its next view is this one
+                self._complete(agent, own, view, done=False)
+            for other in pending.values():  # the other agents collect this turn's reward
+                other.reward += other.discount * float(reward[env])
+                other.discount *= self.gamma
+            pending[agent] = _Pending(view, np.array(action[row]), float(reward[env]), self.gamma)
+            if done[env]:
+                self._end_episode(env, {k: np.array(v[row]) for k, v in next_obs.items()}, infos[env])
+
+    def _end_episode(self, env: int, terminal_obs: dict[str, np.ndarray], info: dict[str, Any]) -> None:
+        """Complete or drop env ``env``'s pending transitions at its episode end (class docstring)."""
+        truncated = self.handle_timeout_termination and bool(info.get("TimeLimit.truncated", False))
+        owner = int(np.asarray(terminal_obs[self.agent_key]).reshape(-1)[0])  # whose view it is
+        for agent, pending in self._pending[env].items():
+            if not truncated:
+                self._complete(agent, pending, terminal_obs, done=True)
+            elif agent == owner:
+                self._complete(agent, pending, terminal_obs, done=False)
+        self._pending[env] = {}
+
+    def _complete(self, agent: int, pending: _Pending, next_obs: dict[str, np.ndarray], done: bool) -> None:
+        self.buffers[agent].add_transition(
+            pending.obs, next_obs, pending.action, pending.reward, done, pending.discount
+        )
+
+    def drop_pending(self) -> None:
+        """Forget every pending transition (call when the envs are reset outside an episode end)."""
+        self._pending = [{} for _ in range(self.n_envs)]
+
+    def n_pending(self) -> int:
+        """Pending (incomplete, not sampleable) transitions, summed over envs and agents."""
+        return sum(len(pending) for pending in self._pending)
 
     def sample(self, batch_size: int, env: VecNormalize | None = None) -> DictReplayBufferSamples:  # type: ignore[override]
+        """A batch from one agent's complete transitions, with ``discounts`` (``[batch, 1]``)."""
         agents = self.recent_agents or [i for i, b in enumerate(self.buffers) if b.size() > 0]
-        if not agents:
+        if not agents or all(b.size() == 0 for b in self.buffers):
             raise ValueError(
-                "PerAgentReplayBuffer.sample: every agent's buffer is empty; add transitions first"
+                "PerAgentReplayBuffer.sample: no agent has a complete transition yet; add transitions "
+                "until an agent acts twice (or its episode ends)"
             )
-        agent = agents[-1 - (self._n_sampled + self._n_rounds) % len(agents)]
+        turn = self._n_sampled + self._n_rounds
+        ready = (agents[-1 - (turn + j) % len(agents)] for j in range(len(agents)))
+        agent = next((a for a in ready if self.buffers[a].size() > 0), None)
+        if agent is None:  # no recent agent has data yet: any agent that has
+            agent = next(i for i, b in enumerate(self.buffers) if b.size() > 0)
         self._n_sampled += 1
         self.last_sampled_agent = agent
         return self.buffers[agent].sample(batch_size, env=env)
@@ -217,11 +339,13 @@ class PerAgentReplayBuffer(DictReplayBuffer):
         raise NotImplementedError("indices are per agent: use sample() or buffers[agent]._get_samples()")
 
     def size(self) -> int:
+        """Complete transitions, summed over agents (pending ones excluded)."""
         return sum(b.size() for b in self.buffers)
 
     def reset(self) -> None:
         for b in self.buffers:
             b.reset()
+        self.drop_pending()
         self.recent_agents, self._n_sampled, self._n_rounds = [], 0, 0
 
 
@@ -231,7 +355,8 @@ class IndependentDQN(MaskedSharedDQN):
     Takes every argument of ``MaskedSharedDQN`` (hence of SB3's ``DQN``), plus:
 
     :param agent_key: observation key, ``Discrete(n_agents)``, telling which agent acts.
-    ``buffer_size`` is the capacity of each agent's buffer.
+    ``buffer_size`` is the capacity of each agent's buffer. Agent i learns from its own consecutive
+    turns, ``gamma`` per turn (``PerAgentReplayBuffer``).
     """
 
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
@@ -265,9 +390,30 @@ class IndependentDQN(MaskedSharedDQN):
                 "IndependentDQN always uses PerAgentReplayBuffer"
             )
         self.replay_buffer_class = PerAgentReplayBuffer
-        self.replay_buffer_kwargs = {**self.replay_buffer_kwargs, "agent_key": self.agent_key}
+        self.replay_buffer_kwargs = {
+            **self.replay_buffer_kwargs,
+            "agent_key": self.agent_key,
+            "gamma": self.gamma,  # the buffer sums rewards over turns and returns γ^m
+        }
         self.policy_kwargs = {**self.policy_kwargs, "agent_key": self.agent_key}
         super()._setup_model()
+
+    def _setup_learn(
+        self,
+        total_timesteps: int,
+        callback: MaybeCallback = None,
+        reset_num_timesteps: bool = True,
+        tb_log_name: str = "run",
+        progress_bar: bool = False,
+    ) -> tuple[int, BaseCallback]:
+        """Why: when SB3 resets the env here, pending transitions would link to the new episode."""
+        env_reset = reset_num_timesteps or self._last_obs is None  # SB3's condition for env.reset()
+        result = super()._setup_learn(
+            total_timesteps, callback, reset_num_timesteps, tb_log_name, progress_bar
+        )
+        if env_reset and isinstance(self.replay_buffer, PerAgentReplayBuffer):
+            self.replay_buffer.drop_pending()
+        return result
 
     def learn(
         self: SelfIndependentDQN,

@@ -611,6 +611,12 @@ class _SpaceSpec:
         if self.kind == "Box":
             v = self.values
             return f"Box(shape={v['shape']}, dtype={v['dtype']})"
+        if self.kind == "Discrete":
+            start = self.values["start"]
+            return f"Discrete({self.values['n']}" + (f", start={start})" if start else ")")
+        if self.kind == "MultiBinary":
+            shape = self.values["shape"]
+            return f"MultiBinary({shape[0] if len(shape) == 1 else shape})"
         return f"{self.kind}(" + ", ".join(f"{k}={v}" for k, v in self.values.items()) + ")"
 
     def matches(self, space: spaces.Space) -> bool:

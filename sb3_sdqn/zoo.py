@@ -27,11 +27,12 @@ In this project ``dqn`` IS the paper's independent-DQN baseline (DESIGN §10), n
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import optuna
 import rl_zoo3.exp_manager
@@ -158,7 +159,19 @@ class ExperimentManager(rl_zoo3.exp_manager.ExperimentManager):
     4. Resume counters: rl-zoo3 calls ``learn(n_timesteps)`` with ``reset_num_timesteps=True``, so
        ε, ``learning_starts`` and the step count would restart at 0. Here a resumed run continues
        its counters (:class:`ContinueCounters`) and trains up to ``n_timesteps``, the total budget.
+    5. Resume load: the ``-i`` zip is read with the safe loader (nothing unpickled; the replay
+       buffer, the run's own, is still SB3's pickle) unless ``unsafe_load`` is set.
+
+    ``training_started`` tells the CLI whether a failure happened during set-up (its output is
+    then removed) or during training (checkpoints are kept).
     """
+
+    unsafe_load: ClassVar[bool] = False
+    training_started: ClassVar[bool] = False
+
+    def learn(self, model: BaseAlgorithm) -> None:
+        type(self).training_started = True
+        super().learn(model)
 
     def _preprocess_hyperparams(self, hyperparams: dict[str, Any]) -> tuple[Any, ...]:
         result = super()._preprocess_hyperparams(hyperparams)
@@ -180,7 +193,8 @@ class ExperimentManager(rl_zoo3.exp_manager.ExperimentManager):
                 )
 
     def _load_pretrained_agent(self, hyperparams: dict[str, Any], env: VecEnv) -> BaseAlgorithm:
-        model = super()._load_pretrained_agent(hyperparams, env)
+        with safe_loading(enabled=not self.unsafe_load, names=[self.algo]):  # fix 5
+            model = super()._load_pretrained_agent(hyperparams, env)
         buffer = checkpoint_replay_buffer(self.trained_agent)  # fix 3
         if buffer is not None and hasattr(model, "load_replay_buffer"):
             print(f"Loading checkpoint replay buffer {buffer}")
@@ -214,6 +228,47 @@ class ContinueCounters(BaseCallback):
 
     def _on_step(self) -> bool:
         return True
+
+
+class SafeLoader:
+    """Stands in for an algorithm class in rl-zoo3's ``ALGOS``: ``load`` goes through ``load_safe``.
+
+    rl-zoo3's ``enjoy`` and ``-i`` only call ``ALGOS[algo].load(path, ...)``. An algorithm that is not
+    on the safe loader's allow-list is refused with a hint to ``--unsafe-load``.
+    """
+
+    def __init__(self, algo_class: type[BaseAlgorithm], name: str) -> None:
+        self.algo_class, self.name = algo_class, name
+
+    def load(
+        self, path: str | os.PathLike, env: Any = None, device: Any = "auto", **kwargs: Any
+    ) -> BaseAlgorithm:
+        from sb3_sdqn.safe_load import ALGORITHMS, SafeLoadError, load_safe
+
+        if not any(issubclass(self.algo_class, c) for c in ALGORITHMS):
+            raise SafeLoadError(
+                f"--algo {self.name} ({self.algo_class.__name__}) has no safe loader (it supports "
+                f"{', '.join(c.__name__ for c in ALGORITHMS)}); pass --unsafe-load (UNSAFE_LOAD=1) "
+                "only if you trust the model file"
+            )
+        kwargs.pop("print_system_info", None)
+        return load_safe(path, self.algo_class, env=env, device=device, **kwargs)
+
+
+@contextlib.contextmanager
+def safe_loading(enabled: bool = True, names: Iterable[str] | None = None) -> Iterator[None]:
+    """While active, ``rl_zoo3.utils.ALGOS[name].load`` is the safe loader (for ``names``, default all)."""
+    algos = rl_zoo3.utils.ALGOS
+    saved = dict(algos)
+    if enabled:
+        for name in list(algos) if names is None else names:
+            if name in algos and not isinstance(algos[name], SafeLoader):
+                algos[name] = SafeLoader(algos[name], name)  # type: ignore[assignment]
+    try:
+        yield
+    finally:
+        algos.clear()
+        algos.update(saved)
 
 
 _CHECKPOINT = re.compile(r"(?P<prefix>.+)_(?P<steps>\d+)_steps\.zip")

@@ -260,3 +260,20 @@ def test_evaluation_episodes_are_the_same_every_time() -> None:
     assert first.sum_rate_kbps.shape == (2, 4)
     np.testing.assert_allclose(first.throughput_mb, first.sum_rate_kbps.sum(axis=1) / 1e3)  # Σ_t R(t)·1 s, Mb
     assert first.throughput_mb[0] != first.throughput_mb[1]  # two different episodes
+
+
+def test_a_failing_run_is_reported_and_the_campaign_goes_on(tmp_path: Path) -> None:
+    """A run whose training fails gets FAILED (not DONE), frees its lock, and the others still run."""
+    bad = campaign.RunSpec("X", "bad", "bad", "train", "sdqn", params={"batch_size": -5})
+    invalid = campaign.RunSpec("X", "invalid", "invalid", "train", "sdqn", env_kwargs={"n_uavs": 0})
+    good = campaign.RunSpec("X", "greedy", "greedy", "scripted", "greedy", seeds="one")
+    runs = [Run(bad, 0), Run(invalid, 0), Run(good, 0)]
+    outcomes = {o.run.spec.variant: o for o in campaign.run_campaign(runs, SMOKE, tmp_path, jobs=1)}
+    assert outcomes["bad"].status == "failed" and outcomes["invalid"].status == "failed"
+    assert "n_uavs" in outcomes["invalid"].detail
+    assert outcomes["greedy"].status == "done"
+    folder = tmp_path / "X" / "bad" / "seed0"
+    assert (
+        (folder / campaign.FAILED).is_file() and not is_done(folder) and not (folder / campaign.LOCK).exists()
+    )
+    assert "Traceback" in (folder / "worker.log").read_text()

@@ -310,3 +310,37 @@ def test_permuting_users_permutes_rates(seed, n_uavs, n_users, access):
         access, gain[uav_perm], inverse[serving], level[uav_perm], ratio[uav_perm], 1.0, 1.5e-9, 15e3
     )
     np.testing.assert_allclose(relabelled, rates, rtol=1e-12)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    shape=st.sampled_from([(1, 1, 7), (2, 3, 5), (3, 6, 63), (4, 9, 21)]),
+    access=st.sampled_from(["noma", "oma"]),
+    seed=st.integers(0, 2**16),
+    ties=st.booleans(),
+    empty=st.booleans(),
+)
+def test_acting_uav_rates_equal_the_generic_batch(shape, access, seed, ties, empty):
+    """The O(n·K) fast path of the env equals user_rates_bps on the equivalent (n, U, K) batch."""
+    from envs.uav_noma.noma import acting_uav_rates_bps
+
+    n_uavs, n_users, n = shape
+    rng = np.random.default_rng(seed)
+    serving = rng.integers(0, n_uavs, n_users)
+    if empty and n_uavs > 1:
+        serving[serving == 0] = 1  # UAV 0 serves nobody
+    gain = rng.exponential(size=(n_uavs, n_users)) * 10 ** rng.uniform(-12, -7, (n_uavs, n_users))
+    uav_gain = rng.exponential(size=(n, n_users)) * 1e-9
+    if ties and n_users > 1:
+        gain[:, 1], uav_gain[:, 1] = gain[:, 0], uav_gain[:, 0]
+    level, ratio = rng.choice([1, 0.5, 0.25], n_uavs), rng.choice([0.25, 0.5, 0.75], n_uavs)
+    uav_level, uav_ratio = rng.choice([1, 0.5, 0.25], n), rng.choice([0.25, 0.5, 0.75], n)
+    u = int(rng.integers(n_uavs))
+    batch_gain = np.repeat(gain[None], n, 0)
+    batch_gain[:, u] = uav_gain
+    batch_level, batch_ratio = np.repeat(level[None], n, 0), np.repeat(ratio[None], n, 0)
+    batch_level[:, u], batch_ratio[:, u] = uav_level, uav_ratio
+    args = (0.79, 1.5e-9, 15e3)
+    reference = user_rates_bps(access, batch_gain, serving, batch_level, batch_ratio, *args)
+    fast = acting_uav_rates_bps(access, gain, serving, level, ratio, u, uav_gain, uav_level, uav_ratio, *args)
+    np.testing.assert_allclose(fast, reference, rtol=1e-12, atol=1e-12)

@@ -331,7 +331,7 @@ def test_broken_zips_give_one_clear_value_error(zips, tmp_path, make, message):
 def test_a_zip_for_another_action_space_is_refused(zips):
     small = gym.make("UAVNoma-v0", max_users_per_uav=2)  # υ = 2: 7 + 21 + 63 = 91 actions
     assert small.action_space.n == 91
-    message = r"trained for action space Discrete\(n=217, start=0\), but the env's is Discrete\(91\)"
+    message = r"trained for action space Discrete\(217\), but the env's is Discrete\(91\)"
     with pytest.raises(SafeLoadError, match=message):
         MaskedSharedDQN.load(zips["uav"], env=small, safe=True)
     with pytest.raises(SafeLoadError, match=message):

@@ -10,7 +10,8 @@ Action and observation
 Rewards
     A valid action pays ``REWARDS[state, action]`` (0 or 1). An invalid action pays ``INVALID_REWARD``
     = 10 (the lure that makes an unmasked learner prefer it), leaves the state unchanged and is
-    counted in ``invalid_count``.
+    counted in ``invalid_count``. With ``step_reward=True`` every step pays its 1-based index t instead
+    (known returns for the multi-agent buffer tests), the state still moving as above.
 Episode end
     Valid action 4 ("exit", allowed in states 2 and 3) terminates when ``terminate=True``;
     ``TimeLimit(max_steps)`` truncates.
@@ -58,9 +59,15 @@ class ToyMaskedEnv(gym.Env):
     metadata = {"render_modes": []}  # noqa: RUF012
 
     def __init__(
-        self, max_steps: int = 6, terminate: bool = True, n_agents: int = 0, mask_in_obs: bool = True
+        self,
+        max_steps: int = 6,
+        terminate: bool = True,
+        n_agents: int = 0,
+        mask_in_obs: bool = True,
+        step_reward: bool = False,
     ):
         self.max_steps, self.terminate, self.n_agents = max_steps, terminate, n_agents
+        self.step_reward = step_reward
         self.mask_in_obs = mask_in_obs
         obs_spaces: dict[str, spaces.Space] = {"obs": spaces.Box(0.0, 1.0, (OBS_DIM,), np.float32)}
         if mask_in_obs:
@@ -108,6 +115,7 @@ class ToyMaskedEnv(gym.Env):
             self.invalid_count += 1
         self.t += 1
         t = self.t
+        reward = float(t) if self.step_reward else reward
         info = {
             "step_index": t,
             "rate_kbps": 100.0 * t,
@@ -119,10 +127,15 @@ class ToyMaskedEnv(gym.Env):
 
 
 def make_toy_env(
-    max_steps: int = 6, terminate: bool = True, n_agents: int = 0, mask_in_obs: bool = True
+    max_steps: int = 6,
+    terminate: bool = True,
+    n_agents: int = 0,
+    mask_in_obs: bool = True,
+    step_reward: bool = False,
 ) -> gym.Env:
     """``ToyMaskedEnv`` wrapped in ``TimeLimit(max_steps)`` (the truncation)."""
-    return TimeLimit(ToyMaskedEnv(max_steps, terminate, n_agents, mask_in_obs), max_episode_steps=max_steps)
+    env = ToyMaskedEnv(max_steps, terminate, n_agents, mask_in_obs, step_reward)
+    return TimeLimit(env, max_episode_steps=max_steps)
 
 
 def invalid_count(vec_env) -> int:

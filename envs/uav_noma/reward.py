@@ -60,22 +60,17 @@ def candidate_rates_bps(
 ) -> np.ndarray:
     """User rates (bit/s) if UAV ``acting_uav`` had taken each of ``actions`` from ``links``' state.
 
-    Only 7 distinct positions exist, so the channel is evaluated once per move and indexed per action.
+    Only 7 distinct positions exist, so the channel is evaluated once per move and indexed per action;
+    only the acting UAV's links and gear differ, so the rates come from :func:`acting_uav_rates_bps`.
 
     :param actions: action indices, shape (n,), all from the UAV's current block.
     :return: shape (n, K).
     """
     u = acting_uav
-    moved = apply_move(
-        np.broadcast_to(links.uav_xyz_m[u], MOVES.shape),
-        np.arange(len(MOVES)),
-        cfg.uav_step_m,
-        lower_m,
-        upper_m,
-    )  # [7, 3]
+    moved = apply_move(links.uav_xyz_m[u], np.arange(len(MOVES)), cfg.uav_step_m, lower_m, upper_m)  # [7, 3]
     move_gain = links.fading[u] * mean_channel_gain(
         moved, links.user_xy_m, cfg.carrier_frequency_hz, cfg.channel
-    )
+    )  # [7, K]
     return acting_uav_rates_bps(
         cfg.access,
         links.gain,
