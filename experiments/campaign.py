@@ -284,15 +284,32 @@ def seeds_of(spec: RunSpec, n_seeds: int, n_f4_seeds: int) -> range:
     return {"main": range(n_seeds), "f4": range(n_f4_seeds), "one": range(1)}[spec.seeds]
 
 
-def select_runs(figures: Iterable[str] | None, budget: Budget, n_seeds: int, n_f4_seeds: int) -> list[Run]:
-    """The runs the given figures need (all figures: ``None``), in table order, expanded over seeds."""
+def select_runs(
+    figures: Iterable[str] | None,
+    budget: Budget,
+    n_seeds: int,
+    n_f4_seeds: int,
+    variants: Iterable[str] | None = None,
+) -> list[Run]:
+    """The runs the given figures need (all figures: ``None``), optionally only some ``variants``.
+
+    Seed-major order (every variant's seed 0, then every seed 1, ...): a campaign stopped part-way
+    leaves every variant with about the same number of seeds, so the claims can already be compared.
+    """
     figures = list(FIGURES if figures is None else figures)
     unknown = [f for f in figures if f not in FIGURE_RUNS]
     if unknown:
         raise ValueError(f"figures {unknown} are invalid: expected some of {list(FIGURES)}")
     keys = {key for f in figures for key in FIGURE_RUNS[f]}
     specs = [s for s in RUNS if s.key in keys and (s.smoke or not budget.smoke_only)]
-    return [Run(spec, seed) for spec in specs for seed in seeds_of(spec, n_seeds, n_f4_seeds)]
+    if variants is not None:
+        wanted = set(variants)
+        unknown = wanted - {s.variant for s in RUNS}
+        if unknown:
+            raise ValueError(f"variants {sorted(unknown)} are invalid: expected some of {[s.variant for s in RUNS]}")
+        specs = [s for s in specs if s.variant in wanted]
+    runs = [Run(spec, seed) for spec in specs for seed in seeds_of(spec, n_seeds, n_f4_seeds)]
+    return sorted(runs, key=lambda run: run.seed)  # stable: table order within a seed
 
 
 def zoo_env_kwargs(algo: str) -> dict[str, Any]:
@@ -875,6 +892,7 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     parser.add_argument("-j", "--jobs", type=int, default=2, help="runs at once (one core each)")
     parser.add_argument("--results", type=Path, default=ROOT / "results")
     parser.add_argument("--only", default=None, help=f"comma-separated figures, of {','.join(FIGURES)}")
+    parser.add_argument("--variants", default=None, help="comma-separated variants (e.g. sdqn,dqn): only these")
     parser.add_argument(
         "--force", action="store_true", help="break locks held by other hosts or live processes"
     )
@@ -903,7 +921,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, _interrupt)  # a scheduler's kill cleans up like Ctrl-C
     budget = budget_for(args.budget, args.episodes)
     figures = None if args.only is None else [f.strip() for f in args.only.split(",") if f.strip()]
-    runs = select_runs(figures, budget, args.seeds, args.f4_seeds)
+    variants = None if args.variants is None else [v.strip() for v in args.variants.split(",") if v.strip()]
+    runs = select_runs(figures, budget, args.seeds, args.f4_seeds, variants)
     if args.list:
         for run in runs:
             folder = run.folder(args.results)

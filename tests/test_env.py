@@ -197,3 +197,13 @@ def test_invariants_under_random_valid_actions(cfg, seed):
         assert np.all(np.isfinite(rates)) and np.all(rates >= 0)
         assert np.isfinite(r) and r >= 0
         assert not info["invalid_action"]
+
+
+def test_reset_with_a_seed_repeats_the_episode_on_the_same_instance():
+    """The map is drawn on the first reset only, without consuming the episode's random stream."""
+    env = UAVNomaEnv(**SHORT)
+    first = rollout(env, 21)
+    rollout(env, 5)
+    again = rollout(env, 21)
+    np.testing.assert_array_equal(first, again)
+    np.testing.assert_array_equal(first, rollout(UAVNomaEnv(**SHORT), 21))

@@ -178,8 +178,7 @@ class UAVNomaEnv(gym.Env):
         super().reset(seed=seed)
         cfg, rng = self.cfg, self.np_random
         if self._street_map is None:  # drawn once per env (DESIGN §3)
-            map_seed = cfg.map_seed if cfg.map_seed is not None else int(rng.integers(_SEED_SPAN))
-            self._street_map = make_street_map(np.random.default_rng(map_seed), cfg)
+            self._street_map = make_street_map(self._map_rng(seed), cfg)
         if self._destination_cells is None or not cfg.fixed_destinations:
             self._destination_cells = draw_destinations(
                 rng, self._street_map, cfg.n_users, self._ccc, cfg.min_destination_distance_m
@@ -277,6 +276,18 @@ class UAVNomaEnv(gym.Env):
         )
 
     # ------------------------------------------------------------------ internals
+    def _map_rng(self, seed: int | None) -> np.random.Generator:
+        """Generator of the street map: ``map_seed``, else derived from the first reset's seed.
+
+        Kept apart from ``self.np_random`` so that ``reset(seed=s)`` gives the same episode on the
+        first and on every later call (the map is drawn only on the first).
+        """
+        if self.cfg.map_seed is not None:
+            return np.random.default_rng(self.cfg.map_seed)
+        if seed is not None:
+            return np.random.default_rng([seed, 0x3A9])  # an independent stream of the same seed
+        return np.random.default_rng(int(self.np_random.integers(_SEED_SPAN)))
+
     def _advance_time(self) -> bool:
         """Users move, fading is redrawn, re-clustering at every T_r; returns ``terminated``."""
         cfg = self.cfg
