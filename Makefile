@@ -65,7 +65,7 @@ ZOO_ARGS = --algo $(ALGO) --env $(ENV_ID) --gym-packages envs --device $(DEVICE)
 
 help: ## list targets and variables
 	@echo "Targets:"
-	@awk 'BEGIN {FS = ":.*## "} /^[a-z]+:.*## / {printf "  %-12s %s\n", $$1, $$2}' $(MAKEFILE_LIST)
+	@awk 'BEGIN {FS = ":.*## "} /^[a-z-]+:.*## / {printf "  %-14s %s\n", $$1, $$2}' $(MAKEFILE_LIST)
 	@echo "ALGOs: $(ALGOS)"
 	@echo "Variables (defaults): ALGO=$(ALGO) SEED=$(SEED) N_TIMESTEPS=$(N_TIMESTEPS) RESUME=<zip|latest>"
 	@echo "  EVAL_FREQ=$(EVAL_FREQ) EVAL_EPISODES=$(EVAL_EPISODES) SAVE_FREQ=$(SAVE_FREQ) DEVICE=$(DEVICE)"
@@ -142,3 +142,7 @@ figures-smoke: $(VENV_STAMP) ## the whole figures pipeline at a tiny budget (< 1
 	rm -rf $(SMOKE_RESULTS) $(SMOKE_DOCS)
 	$(PY) -m experiments --budget smoke -j $(JOBS) --results $(SMOKE_RESULTS) --docs $(SMOKE_DOCS)
 	$(PY) -m experiments.check $(SMOKE_DOCS)
+
+.PHONY: frame
+frame: $(VENV_STAMP) ## render the README's frame of UAVNoma-v0 to docs/frame.png
+	$(PY) -m experiments.frame --out docs/frame.png

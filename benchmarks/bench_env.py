@@ -72,7 +72,9 @@ def seconds_per_torch_step(n_obs: int, n_actions: int, repeats: int = 300) -> fl
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--turns", type=int, default=5000, help="timed env steps per config")
     args = parser.parse_args()
     th.set_num_threads(1)
@@ -85,13 +87,16 @@ def main() -> None:
         print(f"{name:26s} {1 / raw:9.0f} turns/s  ({raw * 1e6:7.1f} µs/turn; via gym.make wrappers "
               f"{made * 1e6:7.1f} µs/turn)")  # fmt: skip
     default_env = gym.make("UAVNoma-v0").unwrapped
-    torch_step = seconds_per_torch_step(default_env.observation_space["obs"].shape[0], default_env.action_space.n)
+    torch_step = seconds_per_torch_step(
+        default_env.observation_space["obs"].shape[0], default_env.action_space.n
+    )
     print(f"reference torch step (15→70→217, batch 128, Adam + 1 selection): {torch_step * 1e6:.1f} µs")
     names = list(CONFIGS)
     scale = per_turn[names[1]] / per_turn[names[0]]
     share = per_turn[names[0]] / torch_step
-    print(f"ratio cost/turn large ÷ default     = {scale:5.2f}   (goal ≤ 3)    {'OK' if scale <= 3 else 'MISSED'}")
-    print(f"ratio env turn ÷ torch step (default) = {share:5.2f}   (goal ≤ 0.10) {'OK' if share <= 0.10 else 'MISSED'}")
+    verdict = {True: "OK", False: "MISSED"}
+    print(f"ratio cost/turn large ÷ default       = {scale:5.2f}   (goal ≤ 3)    {verdict[scale <= 3]}")
+    print(f"ratio env turn ÷ torch step (default) = {share:5.2f}   (goal ≤ 0.10) {verdict[share <= 0.10]}")
 
 
 if __name__ == "__main__":

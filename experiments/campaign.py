@@ -45,7 +45,6 @@ import platform
 import signal
 import socket
 import sys
-import tempfile
 import time
 import traceback
 from collections.abc import Iterable, Mapping, Sequence
@@ -306,7 +305,9 @@ def select_runs(
         wanted = set(variants)
         unknown = wanted - {s.variant for s in RUNS}
         if unknown:
-            raise ValueError(f"variants {sorted(unknown)} are invalid: expected some of {[s.variant for s in RUNS]}")
+            raise ValueError(
+                f"variants {sorted(unknown)} are invalid: expected some of {[s.variant for s in RUNS]}"
+            )
         specs = [s for s in specs if s.variant in wanted]
     runs = [Run(spec, seed) for spec in specs for seed in seeds_of(spec, n_seeds, n_f4_seeds)]
     return sorted(runs, key=lambda run: run.seed)  # stable: table order within a seed
@@ -399,17 +400,9 @@ def _quote(arg: str) -> str:
 
 # ---------------------------------------------------------------------- locks and markers
 def _write_atomic(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as file:
-            file.write(text)
-            file.flush()
-            os.fsync(file.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
+    from sb3_sdqn.callbacks import atomic_save  # temp file, fsync, os.replace
+
+    atomic_save(path, lambda file: file.write(text.encode()))
 
 
 def is_done(folder: Path) -> bool:
@@ -500,8 +493,9 @@ def _checkpoints(log_folder: Path, algo: str, turns: int, episodes: int) -> dict
 def _check_trained_env(log_folder: Path, algo: str, env_kwargs: Mapping[str, Any]) -> None:
     """The env rl-zoo3 trained on (its saved ``config.yml``) must be the one the evaluation builds."""
     (config,) = log_folder.glob(f"{algo}/{ENV_ID}_*/{ENV_ID}/config.yml")
-    with open(config) as file:
-        saved = dict(yaml.load(file, Loader=yaml.UnsafeLoader))  # rl-zoo3 writes an OrderedDict
+    from sb3_sdqn.cli_checks import read_run_yaml  # no object construction: the folder may be shared
+
+    saved = dict(read_run_yaml(config))  # rl-zoo3 writes an OrderedDict
     trained = dict(saved.get("env_kwargs") or {})
     if trained != dict(env_kwargs):
         raise RuntimeError(
@@ -892,7 +886,9 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     parser.add_argument("-j", "--jobs", type=int, default=2, help="runs at once (one core each)")
     parser.add_argument("--results", type=Path, default=ROOT / "results")
     parser.add_argument("--only", default=None, help=f"comma-separated figures, of {','.join(FIGURES)}")
-    parser.add_argument("--variants", default=None, help="comma-separated variants (e.g. sdqn,dqn): only these")
+    parser.add_argument(
+        "--variants", default=None, help="comma-separated variants (e.g. sdqn,dqn): only these"
+    )
     parser.add_argument(
         "--force", action="store_true", help="break locks held by other hosts or live processes"
     )

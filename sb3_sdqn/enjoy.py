@@ -41,7 +41,7 @@ from huggingface_sb3 import EnvironmentName
 
 from sb3_sdqn import cli_checks
 from sb3_sdqn.cli_checks import CLIError
-from sb3_sdqn.train import UNSAFE_FLAG, _allow_listed, _check_env_id, _Parser, _store_dict
+from sb3_sdqn.train import UNSAFE_FLAG, _allow_listed, _Parser, _store_dict, check_algo_and_env
 from sb3_sdqn.wrappers import ANIMATION_ENV_VAR, REPORT_ENV_VAR
 from sb3_sdqn.zoo import register, safe_loading
 
@@ -80,13 +80,7 @@ def preflight(argv: Sequence[str], animation: str | None, unsafe: bool) -> None:
     parser.add_argument("--env-kwargs", nargs="+", default=None)
     parser.add_argument("--reward-log", default="")
     args, _ = parser.parse_known_args(list(argv))
-    algos = list(rl_zoo3.utils.ALGOS)
-    if args.algo not in algos:
-        raise CLIError(
-            f"argument --algo: invalid choice: {args.algo!r} (choose from {', '.join(map(repr, algos))})"
-        )
-    cli_checks.import_packages(args.gym_packages)
-    _check_env_id(args.env)
+    check_algo_and_env(args.algo, args.gym_packages, args.env)
     algo_class = rl_zoo3.utils.ALGOS[args.algo]
     if not unsafe and _allow_listed(algo_class) is None:
         raise CLIError(

@@ -187,7 +187,9 @@ def load_safe(
     """Load an SB3 model zip with no unpickling (see the module docstring for what is rebuilt).
 
     Same result as ``algo_class.load(path, env=env, device=device, **kwargs)`` for the zips it
-    accepts, except that the episode-statistics buffers start empty and ``_last_obs`` is reset.
+    accepts, except that the episode-statistics buffers start empty, ``_last_obs`` is reset, and a
+    DQN zip without ``train_freq_json`` (not written by ``MaskedSharedDQN``) gets the class's default
+    ``train_freq`` unless ``train_freq=`` is passed (with a warning).
 
     :param path: the model zip (a path or an open binary file).
     :param algo_class: the algorithm to build (an allow-listed class or a subclass); ``None``: the

@@ -111,13 +111,7 @@ def preflight(argv: Sequence[str], unsafe: bool = False) -> argparse.Namespace:
     Call after :func:`register` and :func:`resolve_latest`.
     """
     args = parse_known(argv)
-    algos = list(rl_zoo3.utils.ALGOS)
-    if args.algo not in algos:
-        raise CLIError(
-            f"argument --algo: invalid choice: {args.algo!r} (choose from {', '.join(map(repr, algos))})"
-        )
-    cli_checks.import_packages(args.gym_packages)
-    _check_env_id(args.env)
+    check_algo_and_env(args.algo, args.gym_packages, args.env)
     config = args.conf_file or str(Path(rl_zoo3.train.__file__).parent / "hyperparams" / f"{args.algo}.yml")
     section: dict[str, Any] = {}
     if config.endswith((".yml", ".yaml")):
@@ -138,6 +132,17 @@ def preflight(argv: Sequence[str], unsafe: bool = False) -> argparse.Namespace:
     finally:
         env.close()
     return args
+
+
+def check_algo_and_env(algo: str, gym_packages: list[str], env_id: str) -> None:
+    """A registered ALGO (argparse's wording) and an env id the gym packages register, or CLIError."""
+    algos = list(rl_zoo3.utils.ALGOS)
+    if algo not in algos:
+        raise CLIError(
+            f"argument --algo: invalid choice: {algo!r} (choose from {', '.join(map(repr, algos))})"
+        )
+    cli_checks.import_packages(gym_packages)
+    _check_env_id(env_id)
 
 
 def _check_env_id(env_id: str) -> None:

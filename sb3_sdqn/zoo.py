@@ -145,7 +145,7 @@ def register() -> None:
 
 # ---------------------------------------------------------------------- experiment manager
 class ExperimentManager(rl_zoo3.exp_manager.ExperimentManager):
-    """rl-zoo3's ``ExperimentManager`` with four fixes this project needs; everything else unchanged.
+    """rl-zoo3's ``ExperimentManager`` with the fixes this project needs; everything else unchanged.
 
     1. Eval env kwargs: rl-zoo3 builds the eval env with the *command-line* ``--env-kwargs`` (``{}``
        when none), not the YAML's ``env_kwargs``, so ``sdqn_oma`` would be evaluated on NOMA and
@@ -162,6 +162,8 @@ class ExperimentManager(rl_zoo3.exp_manager.ExperimentManager):
     5. Resume load: the ``-i`` zip is read with the safe loader (nothing unpickled; the replay
        buffer, the run's own, is still SB3's pickle) unless ``unsafe_load`` is set.
 
+    6. ``--env-kwargs`` override the YAML's ``env_kwargs`` key by key instead of replacing them.
+
     ``training_started`` tells the CLI whether a failure happened during set-up (its output is
     then removed) or during training (checkpoints are kept).
     """
@@ -172,6 +174,20 @@ class ExperimentManager(rl_zoo3.exp_manager.ExperimentManager):
     def learn(self, model: BaseAlgorithm) -> None:
         type(self).training_started = True
         super().learn(model)
+
+    def read_hyperparameters(self) -> tuple[dict[str, Any], dict[str, Any]]:
+        """Fix 6: ``--env-kwargs`` override the YAML's ``env_kwargs`` key by key.
+
+        rl-zoo3 replaces the whole dict, so ``ALGO=mutual ARGS='--env-kwargs n_users:4'`` would
+        silently drop ``equal_clusters: true``, the very thing that makes it "mutual".
+        """
+        cli_kwargs, self.env_kwargs = dict(self.env_kwargs), {}
+        hyperparams, saved = super().read_hyperparameters()
+        merged = {**(hyperparams.get("env_kwargs") or {}), **cli_kwargs}
+        self.env_kwargs = merged
+        if merged:
+            hyperparams["env_kwargs"] = saved["env_kwargs"] = merged
+        return hyperparams, saved
 
     def _preprocess_hyperparams(self, hyperparams: dict[str, Any]) -> tuple[Any, ...]:
         result = super()._preprocess_hyperparams(hyperparams)

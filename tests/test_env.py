@@ -50,11 +50,11 @@ def test_make_passes_config_fields_and_rejects_typos():
 
 def test_turn_order_time_and_termination():
     env = UAVNomaEnv(**SHORT)
-    obs, info = env.reset(seed=0)
+    env.reset(seed=0)
     rng = np.random.default_rng(0)
     uavs, times, delivered = [], [], []
     for k in range(6 * 3):
-        obs, r, terminated, truncated, info = env.step(random_valid_action(env, rng))
+        _, _, terminated, truncated, info = env.step(random_valid_action(env, rng))
         uavs.append(info["uav"])
         times.append(info["t"])
         delivered.append(info["delivered_mb"])

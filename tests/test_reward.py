@@ -30,7 +30,9 @@ def test_candidate_rates_match_stepping_each_action_from_a_copy():
     env.step(int(np.flatnonzero(env.action_masks())[5]))  # now UAV 1 acts
     u = env.sim.acting_uav
     valid = env.sim.valid_actions()
-    batched = candidate_rates_bps(env.cfg, env.table, env.sim.links(), u, valid, env.sim.lower_m, env.sim.upper_m)
+    batched = candidate_rates_bps(
+        env.cfg, env.table, env.sim.links(), u, valid, env.sim.lower_m, env.sim.upper_m
+    )
     assert batched.shape == (valid.size, 6)
     state = env.__dict__.copy()
     for row, a in zip(batched, valid, strict=True):  # reference: really take the action

@@ -129,6 +129,11 @@ def _zip_data(path: Path) -> dict:
         return json.loads(archive.read("data"))
 
 
+# mutual trains with a command-line override on top of its YAML env_kwargs
+CLI_ENV_OVERRIDES = {"mutual": {"duration_s": 60.0}}
+CLI_ENV_KWARGS = {"mutual": ["--env-kwargs", "duration_s:60.0"]}
+
+
 # ---------------------------------------------------------------------- the CLI runs (one fixture)
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory: pytest.TempPathFactory) -> dict:
@@ -155,6 +160,7 @@ def runs(tmp_path_factory: pytest.TempPathFactory) -> dict:
             continue
         config = ["--conf-file", f"zoo_configs/{algo}.yml", "-tb", str(tb / algo)]
         budget = ["-n", str(TINY), "--eval-freq", "-1", "--seed", "0", *_tiny_params(algo)]
+        budget += CLI_ENV_KWARGS.get(algo, [])
         train = _zoo("sb3_sdqn.train", algo, logs, *config, "-f", str(logs), *budget)
         play = _zoo("sb3_sdqn.enjoy", algo, logs, "-n", str(EPISODE), "--deterministic")
         jobs[algo] = (train, play) if algo in ENJOY_ALGOS else (train,)
@@ -279,7 +285,8 @@ def test_train_writes_model_and_tensorboard_metrics(runs: dict, algo: str):
     assert (run / f"{ENV_ID}.zip").is_file()
     assert _zip_data(run / f"{ENV_ID}.zip")["num_timesteps"] >= TINY
     config = yaml.load((run / ENV_ID / "config.yml").read_text(), Loader=yaml.UnsafeLoader)
-    assert dict(config["env_kwargs"]) == EXPECTED_ENV_KWARGS[algo]
+    # --env-kwargs override the YAML's key by key (mutual keeps equal_clusters)
+    assert dict(config["env_kwargs"]) == {**EXPECTED_ENV_KWARGS[algo], **CLI_ENV_OVERRIDES.get(algo, {})}
 
     events = sorted((runs["tb"] / algo).rglob("events.out.tfevents.*"))
     assert events, f"no TensorBoard event file under {runs['tb'] / algo}"

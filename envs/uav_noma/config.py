@@ -154,6 +154,17 @@ class ScenarioConfig:
         _check_positive(self, "cluster_uav_weight")
         _check_finite(self, "noise_psd_dbm_per_hz")
         _check_finite(self, "max_tx_power_dbm")
+        for name, allowed in (
+            ("access", ACCESS_SCHEMES),
+            ("channel", CHANNEL_MODELS),
+            ("flight_dims", (2, 3)),
+        ):
+            if getattr(self, name) not in allowed:
+                _fail(name, getattr(self, name), f"one of {allowed}")
+        self._validate_relations()
+
+    def _validate_relations(self) -> None:
+        """Checks that involve several fields or sequences."""
         if self.min_altitude_m < 0 or not math.isfinite(self.min_altitude_m):
             _fail("min_altitude_m", self.min_altitude_m, "a finite number ≥ 0")
         if not self.min_altitude_m < self.max_altitude_m:
@@ -166,12 +177,6 @@ class ScenarioConfig:
             )
         if self.equal_clusters and self.n_users % self.n_uavs:
             _fail("n_users", self.n_users, f"a multiple of n_uavs ({self.n_uavs}) when equal_clusters=True")
-        if self.access not in ACCESS_SCHEMES:
-            _fail("access", self.access, f"one of {ACCESS_SCHEMES}")
-        if self.channel not in CHANNEL_MODELS:
-            _fail("channel", self.channel, f"one of {CHANNEL_MODELS}")
-        if self.flight_dims not in (2, 3):
-            _fail("flight_dims", self.flight_dims, "2 or 3")
         if not self.min_altitude_m <= self.fixed_altitude_m <= self.max_altitude_m:
             _fail(
                 "fixed_altitude_m",
