@@ -76,8 +76,9 @@ def evaluate(
 ) -> EvalResult:
     """Play the first ``n_episodes`` evaluation episodes, each in a fresh env, deterministic actions.
 
-    :param policy: a model (anything with SB3's ``predict`` on a batched Dict observation) or the name of
-        a scripted policy (``random``, ``circular``, ``greedy``), built on the fresh envs.
+    :param policy: a model (anything with SB3's ``predict`` on a batched Dict observation), the name of
+        a scripted policy (``random``, ``circular``, ``greedy``), built on the fresh envs, or a callable
+        that builds a policy from the list of fresh envs.
     :param env_kwargs: the run's training ``env_kwargs``.
     :param record_trajectory: also record the positions of the first episode (F2).
     :param scripted_seed: the scripted policy's own generator seed (``random`` only uses it).
@@ -85,6 +86,8 @@ def evaluate(
     eval_envs = make_eval_envs(env_kwargs, n_episodes)
     if isinstance(policy, str):
         policy = scripted_policy(policy, eval_envs, seed=scripted_seed)
+    elif not hasattr(policy, "predict"):  # a factory of a policy that reads the envs (experiments.ablation)
+        policy = policy(eval_envs)
     try:
         return _play(policy, eval_envs, record_trajectory)
     finally:

@@ -151,9 +151,40 @@ def _ratio_of_means(a: np.ndarray, b: np.ndarray, axis: int = -1) -> np.ndarray:
     return np.mean(a, axis=axis) / np.mean(b, axis=axis) - 1.0
 
 
-def _losses_section(results: Results) -> list[str]:
+def _ablation_lines(docs_dir: Path) -> list[str]:
+    """The greedy ablation (``python -m experiments.ablation``), when its CSV is there."""
+    path = docs_dir / "figures" / "greedy_ablation.csv"
+    if not path.is_file():
+        return []
+    import csv
+
+    rows = list(csv.DictReader(path.open()))
+    table = [
+        f"| {r['policy']} | {float(r['mean_mb']):.2f} "
+        f"[{float(r['ci_low_mb']):.2f}, {float(r['ci_high_mb']):.2f}] |"
+        for r in rows
+    ]
+    return [
+        "What the greedy reference's throughput needs (`python -m experiments.ablation`: the greedy one-step "
+        "look-ahead restricted to some actions, the 20 evaluation episodes, mean and 95 % bootstrap CI over "
+        "episodes; data [`figures/greedy_ablation.csv`](figures/greedy_ablation.csv)):",
+        "",
+        "| policy | throughput (Mb) [95 % CI] |",
+        "|---|---|",
+        *table,
+        "",
+        "Most of it comes from moving towards the users. The abstracted state of eq. 22 (own position, the "
+        "other UAVs, sorted CSI) says how strong each link is but not where the users are, so a learner on "
+        "it must infer the direction from CSI changes; the greedy reference knows the geometry.",
+        "",
+    ]
+
+
+def _losses_section(results: Results, docs_dir: Path | None = None) -> list[str]:
     sdqn = results.get(SDQN)
     lines = ["## Where SDQN loses, and the likeliest reason", ""]
+    if docs_dir is not None:
+        lines += _ablation_lines(docs_dir)
     if len(sdqn) < 2:
         return [*lines, "Fewer than 2 SDQN seeds: no comparison can be made.", ""]
     mine = per_seed(sdqn, final_throughput)
@@ -311,7 +342,7 @@ def write_report(
         "",
         *_commands("T1", results, budget, seeds, f4_seeds),
         *_definitions(),
-        *_losses_section(results),
+        *_losses_section(results, docs_dir),
         "## Figures",
         "",
     ]
