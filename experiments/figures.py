@@ -250,14 +250,21 @@ def _plot_band(ax: Any, x: Any, table: pd.DataFrame, label: str, **style: Any) -
         )
 
 
-def _curves(ax: Any, results: Results, keys: Sequence[str]) -> tuple[pd.DataFrame, dict[str, int]]:
+def _curves(
+    ax: Any,
+    results: Results,
+    keys: Sequence[str],
+    per_seed_stats: Any = curve_stats,
+    x: str = "episode",
+) -> tuple[pd.DataFrame, dict[str, int]]:
+    """Plot one mean ± CI band per variant (``per_seed_stats`` of its runs against column ``x``)."""
     frames, counts = [], {}
     for key in keys:
         runs = results.get(key)
         counts[key] = len(runs)
-        table = curve_stats(runs)
+        table = per_seed_stats(runs)
         if len(table):
-            _plot_band(ax, table["episode"], table, _label(key, len(runs)))
+            _plot_band(ax, table[x], table, _label(key, len(runs)))
         frames.append(table.assign(variant=key, label=SPECS[key].label, interval_over="seeds"))
     return pd.concat(frames, ignore_index=True), counts
 
@@ -418,15 +425,8 @@ def trace_stats(runs: Sequence[RunData]) -> pd.DataFrame:
 
 def figure_f3(results: Results, out: Path) -> FigureInfo:
     fig, ax = _figure()
-    frames, counts = [], {}
-    for key in F3_KEYS:
-        runs = results.get(key)
-        counts[key] = len(runs)
-        table = trace_stats(runs)
-        if len(table):
-            _plot_band(ax, table["t_s"], table, _label(key, len(runs)))
-        frames.append(table.assign(variant=key, label=SPECS[key].label, interval_over="seeds"))
-    t_end = max((float(f["t_s"].max()) for f in frames if len(f)), default=0.0)
+    data, counts = _curves(ax, results, F3_KEYS, trace_stats, x="t_s")
+    t_end = float(data["t_s"].max()) if len(data) else 0.0
     for t in (RECLUSTER_S, 2 * RECLUSTER_S):
         if t <= t_end:  # re-clustering instants inside the episode
             ax.axvline(t, color="0.5", lw=0.8, ls="--")
@@ -434,7 +434,7 @@ def figure_f3(results: Results, out: Path) -> FigureInfo:
     _finish_axes(ax, "t (s)", "sum rate R(t) (kb/s)", title, not any(counts.values()))
     budget = budget_text(results.budget())
     _save(fig, out / "F3.png", f"final models; {budget}; {INTERVAL_FOOTER}")
-    _write_csv(pd.concat(frames, ignore_index=True), out / "F3.csv")
+    _write_csv(data, out / "F3.csv")
     caption = (
         "**F3.** Sum rate R(t) per time step of the final models (end of training) in the test episodes: "
         "SDQN with "
