@@ -141,6 +141,19 @@ def per_seed(runs: Sequence[RunData], metric: Callable[[RunData], float]) -> np.
     return np.array([metric(r) for r in runs], dtype=float)
 
 
+def learning_gain(runs: Sequence[RunData]) -> stats.Estimate:
+    """Final throughput vs the first evaluation point (the untrained network), paired by seed."""
+    final = per_seed(runs, final_throughput)
+    first = per_seed(runs, lambda r: float(r.curve["mean_throughput_mb"].iloc[0]))
+    return stats.statistic_ci((final, first), _ratio_of_means, paired=True)
+
+
+def learned(runs: Sequence[RunData]) -> bool:
+    """Whether the learning gain's 95 % CI lies above 0 (needs ≥ 2 seeds)."""
+    gain = learning_gain(runs)
+    return gain.has_ci and gain.low > 0
+
+
 def curve_stats(runs: Sequence[RunData]) -> pd.DataFrame:
     """Mean and 95 % CI over seeds at every evaluation episode that all runs have."""
     if not runs:
@@ -753,6 +766,12 @@ def evaluate_claim(claim: Claim, results: Results) -> dict[str, Any]:
         verdict = stats.verdict_direction(est, claim.sign)
     else:
         verdict = stats.INCONCLUSIVE
+    compared = [runs for runs in (a_runs, b_runs) if runs]
+    if est is not None and claim.metric == "convergence" and not all(map(learned, compared)):
+        # "Episodes to converge" times the rise to a curve's own final level: with no measurable rise it
+        # times noise, and a verdict on it would say nothing about learning speed.
+        verdict = stats.INCONCLUSIVE
+        row["note"] = "no measurable learning"
     percent = claim.kind in ("ratio", "equivalence")
     row.update(
         unit="relative" if percent else ("episodes" if claim.kind == "at_most" else "outage per user"),
@@ -761,7 +780,8 @@ def evaluate_claim(claim: Claim, results: Results) -> dict[str, Any]:
         ci_high=np.nan if est is None else est.high,
         measured_text="no runs"
         if est is None
-        else stats.format_ci(est, percent=percent, digits=1 if percent else 3),
+        else stats.format_ci(est, percent=percent, digits=1 if percent else 3)
+        + (f" ({row['note']})" if "note" in row else ""),
         verdict=verdict,
         bound=bound,
     )

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import json
 import statistics
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -28,6 +28,7 @@ from experiments.figures import (
     RunData,
     budget_text,
     final_throughput,
+    learning_gain,
     per_seed,
     reference_estimate,
 )
@@ -141,16 +142,6 @@ def _late_slope(run: RunData) -> float:
     return float(np.polyfit(late["episode"], late["mean_throughput_mb"], 1)[0] * 100)
 
 
-def _learning_gain(runs: Sequence[RunData]) -> stats.Estimate:
-    final = per_seed(runs, final_throughput)
-    first = per_seed(runs, lambda r: float(r.curve["mean_throughput_mb"].iloc[0]))
-    return stats.statistic_ci((final, first), _ratio_of_means, paired=True)
-
-
-def _ratio_of_means(a: np.ndarray, b: np.ndarray, axis: int = -1) -> np.ndarray:
-    return np.mean(a, axis=axis) / np.mean(b, axis=axis) - 1.0
-
-
 def _ablation_lines(docs_dir: Path) -> list[str]:
     """The greedy ablation (``python -m experiments.ablation``), when its CSV is there."""
     path = docs_dir / "figures" / "greedy_ablation.csv"
@@ -221,7 +212,7 @@ def _losses_section(results: Results, docs_dir: Path | None = None) -> list[str]
         "",
     ]
     slope = stats.mean_ci(per_seed(sdqn, _late_slope))
-    gain = _learning_gain(sdqn)
+    gain = learning_gain(sdqn)
     lines += [
         "Measurements on SDQN's own training (F1/F5 runs):",
         "",
@@ -265,7 +256,10 @@ def _definitions() -> list[str]:
         "- *Final throughput* of a seed: the mean of its evaluation points after 5/6 of the budget "
         "(episodes 260–300 of 300, where ε = 0).",
         f"- *Episodes to converge*: the first evaluation point whose trailing mean over {CONVERGENCE_WINDOW} "
-        f"points reaches {CONVERGENCE_LEVEL:.0%} of the seed's final throughput.",
+        f"points reaches {CONVERGENCE_LEVEL:.0%} of the seed's final throughput. It times the rise to a "
+        "curve's own final level, so the convergence claims (C2, C6, C11) are inconclusive whenever a "
+        "compared scheme shows no measurable learning (the 95 % CI of its final throughput vs its first, "
+        'untrained, evaluation point reaches 0): a flat curve "converges" at once.',
         "- *First-interval sum rate*: the final model's mean R(t) over t < 60 s.",
         "- *Wall clock*: the seconds `sb3_sdqn.train` took for the run; runs share the machine (`-j 2`), "
         "so this is noisy.",

@@ -26,7 +26,7 @@ from experiments import campaign, stats
 from experiments.campaign import SMOKE, Run, claim, is_done, mark_done, release
 from experiments.check import COLUMNS, FIGURES, PNG_SIGNATURE, check_outputs
 from experiments.evaluation import evaluate
-from experiments.figures import CLAIMS
+from experiments.figures import CLAIMS, Results, RunData, evaluate_claim
 from experiments.outage import worst_user_outage
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -178,6 +178,35 @@ def test_verdict_equivalence_and_at_most() -> None:
     assert stats.verdict_at_most(stats.Estimate(250, 200, 290, 5), 250) == "inconclusive"
     with pytest.raises(ValueError, match="paper_sign"):
         stats.verdict_direction(stats.Estimate(0, -1, 1, 5), 0)
+
+
+def _fake_runs(root: Path, variant: str, curves: list[list[float]]) -> list[RunData]:
+    """Finished runs with given evaluation curves (one point every 10 of 300 episodes)."""
+    runs = []
+    for seed, curve in enumerate(curves):
+        folder = root / "F1" / variant / f"seed{seed}"
+        folder.mkdir(parents=True)
+        episodes = np.linspace(0, 300, len(curve))
+        pd.DataFrame({"episode": episodes, "mean_throughput_mb": curve}).to_csv(
+            folder / "eval_curve.csv", index=False
+        )
+        runs.append(RunData(seed, {"budget": {"episodes": 300}}, folder))
+    return runs
+
+
+def test_convergence_claims_need_a_curve_that_rises(tmp_path: Path) -> None:
+    """C11 times the rise to the final level: a flat curve "converges" at once, which is no evidence."""
+    c11 = next(c for c in CLAIMS if c.id == "C11")
+    rng = np.random.default_rng(0)
+    rising = [list(np.minimum(np.arange(31) / 10, 1.0) * 3 + 1 + rng.normal(0, 0.01, 31)) for _ in range(3)]
+    flat = [list(2 + rng.normal(0, 0.05, 31)) for _ in range(3)]
+    learned = evaluate_claim(c11, Results(tmp_path, {"F1/sdqn": _fake_runs(tmp_path / "a", "sdqn", rising)}))
+    assert learned["verdict"] == "holds" and "note" not in learned
+    assert learned["measured"] == pytest.approx(100, abs=10)  # trailing mean reaches 90 % at episode 100
+    noise = evaluate_claim(c11, Results(tmp_path, {"F1/sdqn": _fake_runs(tmp_path / "b", "sdqn", flat)}))
+    assert noise["verdict"] == "inconclusive" and noise["note"] == "no measurable learning"
+    assert noise["measured"] < 100  # the number is still reported, with the note beside it
+    assert "no measurable learning" in noise["measured_text"]
 
 
 # ---------------------------------------------------------------------- locks, markers, run table
