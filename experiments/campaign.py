@@ -142,6 +142,7 @@ def _f4_specs() -> list[RunSpec]:
 
 LR_HIGH = {"learning_rate": 0.01}  # the paper's second learning rate (F1)
 PAPER_CHANNEL = {"channel": "paper"}  # DESIGN §4: the sensitivity row
+USER_OFFSETS = {"observe_user_offsets": True}  # eq. 22 plus where the acting UAV's users are
 RUNS: tuple[RunSpec, ...] = (
     RunSpec("F1", "sdqn", "SDQN-3D (NOMA, lr 1e-3)", "train", "sdqn", record_f2=True),
     RunSpec("F1", "sdqn_oma", "OMA, lr 1e-3", "train", "sdqn_oma"),
@@ -162,6 +163,15 @@ RUNS: tuple[RunSpec, ...] = (
     ),
     RunSpec("F6", "outage", "worst-user outage", "outage", "outage", seeds="one"),
     *_f4_specs(),
+    # D1, beyond the paper: the likeliest reason SDQN loses, tested (docs/RESULTS.md, "Where SDQN loses").
+    RunSpec(
+        "D1",
+        "sdqn_user_offsets",
+        "SDQN-3D, users' offsets in the state",
+        "train",
+        "sdqn",
+        env_kwargs=USER_OFFSETS,
+    ),
 )
 SPECS: dict[str, RunSpec] = {spec.key: spec for spec in RUNS}
 
@@ -182,6 +192,7 @@ FIGURE_RUNS: dict[str, tuple[str, ...]] = {
         "F5/random",
     ),
     "F6": ("F6/outage",),
+    "D1": ("F1/sdqn", "D1/sdqn_user_offsets"),
     "T1": (
         "F1/sdqn",
         "F1/sdqn_oma",
@@ -195,7 +206,7 @@ FIGURE_RUNS: dict[str, tuple[str, ...]] = {
         "F6/outage",
     ),
 }
-"""The runs each figure reads (the table T1 included)."""
+"""The runs each figure reads (the table T1 and the diagnostic D1 included)."""
 FIGURES = tuple(FIGURE_RUNS)
 
 

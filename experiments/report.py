@@ -36,6 +36,7 @@ from experiments.figures import (
 REQUIRED_SEEDS = {"F1": 5, "F3": 5, "F5": 5, "T1": 5, "F4": 3}
 """The issue's minimum seeds at the paper's budget; fewer is reported as such."""
 SDQN = "F1/sdqn"
+GEOMETRY = "D1/sdqn_user_offsets"
 
 
 def _hours(seconds: float) -> str:
@@ -105,7 +106,7 @@ def _budget_section(results: Results, infos: Mapping[str, FigureInfo]) -> list[s
         "| item | variants with runs | seeds per variant | required (paper budget) | status |",
         "|---|---|---|---|---|",
     ]
-    for name in ("F1", "F2", "F3", "F4", "F5", "F6", "T1"):
+    for name in ("F1", "F2", "F3", "F4", "F5", "F6", "T1", "D1"):
         counts = [len(results.get(k)) for k in dict.fromkeys(FIGURE_RUNS[name])]
         present = [c for c in counts if c]
         seeds = (
@@ -127,7 +128,8 @@ def _budget_section(results: Results, infos: Mapping[str, FigureInfo]) -> list[s
                 short.append(f"fewer than {need} seeds")
             if len(present) < len(counts):
                 short.append(f"{len(counts) - len(present)} variant(s) missing")
-            status = "**below the requirement**: " + "; ".join(short) if short else "complete"
+            prefix = "**below the requirement**: " if need is not None or not paper else "**incomplete**: "
+            status = prefix + "; ".join(short) if short else "complete"
         lines.append(f"| {name} | {len(present)} of {len(counts)} | {seeds} | {need or '–'} | {status} |")
     return [*lines, ""]
 
@@ -171,11 +173,53 @@ def _ablation_lines(docs_dir: Path) -> list[str]:
     ]
 
 
+def _geometry_test(results: Results) -> tuple[list[str], str | None]:
+    """D1: SDQN with the users' offsets added to its state, against SDQN; (lines, finding or None)."""
+    plain, located = results.get(SDQN), results.get(GEOMETRY)
+    if len(plain) < 2 or len(located) < 2:
+        return [
+            f"The test of this reason (`{GEOMETRY}`, below) has fewer than 2 seeds: not run yet.",
+            "",
+        ], None
+    est = stats.ratio_ci(per_seed(located, final_throughput), per_seed(plain, final_throughput))
+    means = {k: stats.mean_ci(per_seed(results.get(k), final_throughput)) for k in (SDQN, GEOMETRY)}
+    gain = learning_gain(located)
+    lines = [
+        "A direct test (D1, beyond the paper): the same SDQN, hyperparameters and budget, with the "
+        "horizontal offsets of the acting UAV's users appended to its state (`observe_user_offsets=True`, "
+        f"{len(located)} seeds; commands below):",
+        "",
+        "| state | final throughput (Mb) [95 % CI] | seeds |",
+        "|---|---|---|",
+        f"| eq. 22 (the paper's) | {stats.format_ci(means[SDQN], digits=2)} | {len(plain)} |",
+        f"| eq. 22 + users' offsets | {stats.format_ci(means[GEOMETRY], digits=2)} | {len(located)} |",
+        "",
+        f"With the offsets: {stats.format_ci(est, percent=True)} vs the paper's state; its final throughput "
+        f"vs its first evaluation point: {stats.format_ci(gain, percent=True)}.",
+        "",
+    ]
+    if est.has_ci and est.low > 0:
+        finding = (
+            f"adding the users' offsets to the state raises the final throughput by "
+            f"{stats.format_ci(est, percent=True)} (D1), so the missing user geometry is a measured cause"
+        )
+    elif est.has_ci and est.high < 0:
+        finding = f"adding the users' offsets lowers it ({stats.format_ci(est, percent=True)}, D1)"
+    else:
+        finding = (
+            f"adding the users' offsets does not change it measurably ({stats.format_ci(est, percent=True)}, "
+            "D1), so the missing geometry alone does not explain the loss"
+        )
+    return lines, finding
+
+
 def _losses_section(results: Results, docs_dir: Path | None = None) -> list[str]:
     sdqn = results.get(SDQN)
     lines = ["## Where SDQN loses, and the likeliest reason", ""]
     if docs_dir is not None:
         lines += _ablation_lines(docs_dir)
+    geometry_lines, finding = _geometry_test(results)
+    lines += geometry_lines
     if len(sdqn) < 2:
         return [*lines, "Fewer than 2 SDQN seeds: no comparison can be made.", ""]
     mine = per_seed(sdqn, final_throughput)
@@ -241,6 +285,8 @@ def _losses_section(results: Results, docs_dir: Path | None = None) -> list[str]
             "the "
             "limit is what this learner reaches with the paper's hyperparameters, not a short budget"
         )
+    if finding:
+        reason += f"; {finding}"
     return [*lines, f"SDQN loses to: {names}. Likeliest reason, from the measurements above: {reason}.", ""]
 
 
@@ -337,6 +383,7 @@ def write_report(
         *_commands("T1", results, budget, seeds, f4_seeds),
         *_definitions(),
         *_losses_section(results, docs_dir),
+        *_commands("D1", results, budget, seeds, f4_seeds),
         "## Figures",
         "",
     ]

@@ -24,7 +24,12 @@ VARIANTS = {
     "mask_out_of_box": {"mask_out_of_box": True},
     "fixed_destinations": {"fixed_destinations": True},
     "no_fading": {"fading": False},
-    "extra_obs": {"observe_agent_index": True, "observe_cluster_size": True, "observe_time_to_go": True},
+    "extra_obs": {
+        "observe_agent_index": True,
+        "observe_cluster_size": True,
+        "observe_time_to_go": True,
+        "observe_user_offsets": True,
+    },
 }
 
 

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from envs.uav_noma.observation import abstract_state, serving_snr_db
+from envs.uav_noma.observation import abstract_state, serving_snr_db, user_offsets
 
 LOWER = np.array([0.0, 0.0, 20.0])
 UPPER = np.array([1000.0, 1000.0, 150.0])
@@ -26,6 +26,17 @@ def test_layout_own_uav_and_users_first_sorted_weakest_first():
     np.testing.assert_allclose(s[:9], [0.5, 0.5, 1.0, 0.1, 0.2, 0.0, 1.0, 0.0, 65 / 130], rtol=1e-6)
     # own users (0, 1, 4) sorted: .25, .75, 1 ; then UAV 0's user 2 (.5) ; then UAV 2's user 3 (0)
     np.testing.assert_allclose(s[9:], [0.25, 0.75, 1.0, 0.5, 0.0], rtol=1e-6)
+
+
+def test_user_offsets_in_csi_order_padded_to_capacity():
+    uav = np.array([[100.0, 200.0, 20.0], [500.0, 500.0, 150.0]])
+    users = np.array([[900.0, 500.0], [500.0, 100.0], [0.0, 0.0]])
+    csi = np.array([0.8, 0.3, 0.5])
+    serving = np.array([1, 1, 0])
+    s = user_offsets(1, uav, users, csi, serving, capacity=3, area_size_m=1000.0)
+    # own users 0 and 1, weakest CSI first: user 1 (0, −400) → (0.5, 0.3); user 0 (+400, 0) → (0.7, 0.5)
+    np.testing.assert_allclose(s, [0.5, 0.3, 0.7, 0.5, 0.5, 0.5], rtol=1e-6)
+    assert s.dtype == np.float32
 
 
 def test_csi_is_clipped_and_flat_axis_scales_to_zero():

@@ -120,6 +120,9 @@ class ScenarioConfig:
     """Append a one-hot of the acting UAV's cluster size (0..υ) to ``"obs"``."""
     observe_time_to_go: bool = False
     """Append (T − t)/T to ``"obs"``."""
+    observe_user_offsets: bool = False
+    """Append the horizontal offsets of the acting UAV's users (beyond the paper: eq. 22 has no user
+    geometry), in the order of their CSI in the state, padded to the capacity υ (2υ values)."""
 
     # ------------------------------------------------------------------ validation
     def __post_init__(self) -> None:

@@ -41,7 +41,7 @@ from envs.uav_noma.clustering import cluster_users
 from envs.uav_noma.config import ScenarioConfig
 from envs.uav_noma.mobility import StreetMap, draw_destinations, make_street_map, plan_routes, positions_at
 from envs.uav_noma.noma import acting_uav_rates_bps
-from envs.uav_noma.observation import csi_of_snr, snr_db_of_gain, state_of_csi
+from envs.uav_noma.observation import csi_of_snr, snr_db_of_gain, state_of_csi, user_offsets
 from envs.uav_noma.reward import LinkState, qos_penalty_exponent, reward
 
 _SEED_SPAN = 2**31 - 1
@@ -151,6 +151,7 @@ class UAVNomaEnv(gym.Env):
 
         n_obs = 3 * cfg.n_uavs + cfg.n_users
         n_obs += (cfg.capacity + 1) * cfg.observe_cluster_size + cfg.observe_time_to_go
+        n_obs += 2 * cfg.capacity * cfg.observe_user_offsets
         obs_spaces: dict[str, spaces.Space] = {
             "obs": spaces.Box(0.0, 1.0, (n_obs,), np.float32),
             "action_mask": spaces.MultiBinary(self.table.n_actions),
@@ -413,6 +414,12 @@ class UAVNomaEnv(gym.Env):
             extras.append(self._size_one_hot[self._sizes[u]])
         if cfg.observe_time_to_go:
             extras.append(np.array([1.0 - self._step_index / cfg.n_steps], dtype=np.float32))
+        if cfg.observe_user_offsets:
+            extras.append(
+                user_offsets(
+                    u, self._uav_xyz, self._user_xy, self._csi, self._serving, cfg.capacity, cfg.area_size_m
+                )
+            )
         if extras:
             state = np.concatenate([state, *extras])
         obs = {"obs": state, "action_mask": self._exposed_mask().astype(np.int8)}

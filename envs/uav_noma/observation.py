@@ -75,6 +75,31 @@ def state_of_csi(
     return state
 
 
+def user_offsets(
+    acting_uav: int,
+    uav_xyz_m: np.ndarray,
+    user_xy_m: np.ndarray,
+    csi: np.ndarray,
+    serving: np.ndarray,
+    capacity: int,
+    area_size_m: float,
+) -> np.ndarray:
+    """Where the acting UAV's users are: (user − UAV) xy offsets mapped from ±area to [0, 1], shape (2υ,).
+
+    Beyond the paper (eq. 22 locates no user): users in the order of their CSI in the state (weakest
+    first), as (x, y) pairs; unused slots are 0.5 (zero offset).
+
+    :param user_xy_m: user positions, shape (K, 2), m.
+    :param csi: CSI features (K,), which fix the order.
+    :param capacity: υ, the most users a UAV serves.
+    """
+    own = np.flatnonzero(serving == acting_uav)
+    own = own[np.argsort(csi[own], kind="stable")]
+    offsets = np.full((capacity, 2), 0.5, dtype=np.float32)
+    offsets[: own.size] = (user_xy_m[own] - uav_xyz_m[acting_uav, :2]) / (2.0 * area_size_m) + 0.5
+    return offsets.ravel()
+
+
 @functools.lru_cache(maxsize=1024)
 def _uav_order(n_uavs: int, acting_uav: int) -> tuple[np.ndarray, np.ndarray]:
     """(acting UAV, then the others in index order; each UAV's place in that order), (U,) each, read-only."""
