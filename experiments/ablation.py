@@ -6,20 +6,28 @@ and compares both with the full greedy on the fixed evaluation episodes (DESIGN 
 much of a policy's throughput needs the UAV to follow its users, which the abstracted state of eq. 22
 (own position, other UAVs, sorted CSI) does not locate.
 
-Run: ``python -m experiments.ablation [--docs docs]`` → ``<docs>/figures/greedy_ablation.csv``.
+A second diagnostic, :func:`reward_signal_to_noise`, measures how well one turn's reward tells the moves
+apart: the spread of the mean-channel reward over the 7 moves (best gear each) against the spread that
+Rayleigh fading alone gives the reward of one fixed action.
+
+Run: ``python -m experiments.ablation [--docs docs]`` → ``<docs>/figures/greedy_ablation.csv`` and
+``<docs>/figures/reward_snr.csv``.
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+import dataclasses
 import types
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 
 from envs.uav_noma.actions import HOVER
+from envs.uav_noma.channel import draw_fading
 from envs.uav_noma.policies import GreedyPolicy
 from envs.uav_noma.reward import candidate_rates_bps
 from experiments import stats
@@ -76,23 +84,70 @@ def run(n_episodes: int = len(EVAL_SEEDS)) -> list[dict[str, Any]]:
     return rows
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--docs", type=Path, default=Path("docs"))
-    parser.add_argument("--episodes", type=int, default=len(EVAL_SEEDS))
-    args = parser.parse_args()
-    rows = run(args.episodes)
-    out = args.docs / "figures" / "greedy_ablation.csv"
+def reward_signal_to_noise(
+    n_episodes: int = 4, every: int = 7, n_draws: int = 100, seed: int = 0
+) -> list[dict[str, float]]:
+    """Move signal vs fading noise of one turn's reward, along greedy trajectories (evaluation seeds).
+
+    At every ``every``-th turn of a UAV that serves users: *signal* = best − median over the 7 moves of
+    the mean-channel sum rate (best gear per move); *noise* = std of the sum rate of the greedy action
+    over ``n_draws`` fresh fading draws of every link (what redrawing fading each second does to it).
+
+    :return: one row per sampled turn: ``signal_bps``, ``noise_bps``, ``ratio``.
+    """
+    env = gym.make("UAVNoma-v0")
+    sim, rng, rows = env.unwrapped.sim, np.random.default_rng(seed), []
+    cfg, table = sim.cfg, sim.table
+    for episode_seed in EVAL_SEEDS[:n_episodes]:
+        obs, _ = env.reset(seed=episode_seed)
+        policy, done, turn = GreedyPolicy(env, seed), False, 0
+        while not done:
+            u = sim.acting_uav
+            if turn % every == 0 and sim.cluster_sizes[u] > 0:
+                valid, mean = sim.valid_actions(), sim.links(mean_channel=True)
+                rates = candidate_rates_bps(cfg, table, mean, u, valid, sim.lower_m, sim.upper_m).sum(axis=1)
+                moves = table.move[valid]
+                best_per_move = np.array([rates[moves == m].max() for m in np.unique(moves)])
+                chosen = valid[[np.argmax(rates)]]
+                noisy = []
+                for _ in range(n_draws):
+                    fading = draw_fading(rng, mean.gain.shape)
+                    links = dataclasses.replace(mean, fading=fading, gain=fading * mean.gain)
+                    noisy.append(
+                        candidate_rates_bps(cfg, table, links, u, chosen, sim.lower_m, sim.upper_m).sum()
+                    )
+                signal, noise = best_per_move.max() - np.median(best_per_move), float(np.std(noisy))
+                rows.append({"signal_bps": signal, "noise_bps": noise, "ratio": signal / noise})
+            action, _ = policy.predict(obs)
+            obs, _, terminated, truncated, _ = env.step(int(action))
+            done, turn = terminated or truncated, turn + 1
+    return rows
+
+
+def _write_rows(rows: list[dict[str, Any]], out: Path) -> None:
     out.parent.mkdir(parents=True, exist_ok=True)
     with open(out, "w", newline="") as file:
         writer = csv.DictWriter(file, fieldnames=list(rows[0]))
         writer.writeheader()
         writer.writerows(rows)
+    print(f"wrote {out}")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--docs", type=Path, default=Path("docs"))
+    parser.add_argument("--episodes", type=int, default=len(EVAL_SEEDS))
+    parser.add_argument("--snr-episodes", type=int, default=4, help="episodes of the signal-to-noise check")
+    args = parser.parse_args()
+    rows = run(args.episodes)
     for row in rows:
         print(
             f"{row['policy']:28s} {row['mean_mb']:7.2f} Mb  [{row['ci_low_mb']:.2f}, {row['ci_high_mb']:.2f}]"
         )
-    print(f"wrote {out}")
+    _write_rows(rows, args.docs / "figures" / "greedy_ablation.csv")
+    snr = reward_signal_to_noise(args.snr_episodes)
+    print(f"median move signal / fading noise: {np.median([r['ratio'] for r in snr]):.3f} ({len(snr)} turns)")
+    _write_rows(snr, args.docs / "figures" / "reward_snr.csv")
 
 
 if __name__ == "__main__":

@@ -143,6 +143,7 @@ def _f4_specs() -> list[RunSpec]:
 LR_HIGH = {"learning_rate": 0.01}  # the paper's second learning rate (F1)
 PAPER_CHANNEL = {"channel": "paper"}  # DESIGN §4: the sensitivity row
 USER_OFFSETS = {"observe_user_offsets": True}  # eq. 22 plus where the acting UAV's users are
+NO_FADING = {"fading": False}  # the mean channel: one turn's reward without Rayleigh noise
 RUNS: tuple[RunSpec, ...] = (
     RunSpec("F1", "sdqn", "SDQN-3D (NOMA, lr 1e-3)", "train", "sdqn", record_f2=True),
     RunSpec("F1", "sdqn_oma", "OMA, lr 1e-3", "train", "sdqn_oma"),
@@ -163,7 +164,7 @@ RUNS: tuple[RunSpec, ...] = (
     ),
     RunSpec("F6", "outage", "worst-user outage", "outage", "outage", seeds="one"),
     *_f4_specs(),
-    # D1, beyond the paper: the likeliest reason SDQN loses, tested (docs/RESULTS.md, "Where SDQN loses").
+    # D1, beyond the paper: the likely reasons SDQN loses, tested (docs/RESULTS.md, "Where SDQN loses").
     RunSpec(
         "D1",
         "sdqn_user_offsets",
@@ -171,6 +172,10 @@ RUNS: tuple[RunSpec, ...] = (
         "train",
         "sdqn",
         env_kwargs=USER_OFFSETS,
+    ),
+    RunSpec("D1", "sdqn_no_fading", "SDQN-3D, no fading", "train", "sdqn", env_kwargs=NO_FADING),
+    RunSpec(
+        "D1", "greedy_no_fading", "greedy, no fading", "scripted", "greedy", env_kwargs=NO_FADING, seeds="one"
     ),
 )
 SPECS: dict[str, RunSpec] = {spec.key: spec for spec in RUNS}
@@ -192,7 +197,7 @@ FIGURE_RUNS: dict[str, tuple[str, ...]] = {
         "F5/random",
     ),
     "F6": ("F6/outage",),
-    "D1": ("F1/sdqn", "D1/sdqn_user_offsets"),
+    "D1": ("F1/sdqn", "D1/sdqn_user_offsets", "D1/sdqn_no_fading", "D1/greedy_no_fading"),
     "T1": (
         "F1/sdqn",
         "F1/sdqn_oma",

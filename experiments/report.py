@@ -37,6 +37,7 @@ REQUIRED_SEEDS = {"F1": 5, "F3": 5, "F5": 5, "T1": 5, "F4": 3}
 """The issue's minimum seeds at the paper's budget; fewer is reported as such."""
 SDQN = "F1/sdqn"
 GEOMETRY = "D1/sdqn_user_offsets"
+NO_FADING, GREEDY_NO_FADING = "D1/sdqn_no_fading", "D1/greedy_no_fading"
 
 
 def _hours(seconds: float) -> str:
@@ -166,11 +167,70 @@ def _ablation_lines(docs_dir: Path) -> list[str]:
         "|---|---|",
         *table,
         "",
-        "Most of it comes from moving towards the users. The abstracted state of eq. 22 (own position, the "
-        "other UAVs, sorted CSI) says how strong each link is but not where the users are, so a learner on "
-        "it must infer the direction from CSI changes; the greedy reference knows the geometry.",
+        "Most of it comes from moving towards the users: users drive at up to 10 m/s, a UAV flies 5 m per "
+        "second, so one that does not keep heading for its users falls behind. Two things can stop a "
+        "learner from finding those moves, and each is tested below: the abstracted state of eq. 22 (own "
+        "position, the other UAVs, sorted CSI) says how strong each link is but not where the users are; "
+        "and one turn's reward may barely depend on the move.",
         "",
     ]
+
+
+def _snr_lines(docs_dir: Path) -> tuple[list[str], str | None]:
+    """The reward's move signal vs its fading noise (``python -m experiments.ablation``); (lines, finding)."""
+    path = docs_dir / "figures" / "reward_snr.csv"
+    if not path.is_file():
+        return [], None
+    import csv
+
+    rows = list(csv.DictReader(path.open()))
+    ratio, signal, noise = (
+        np.array([float(r[k]) for r in rows]) for k in ("ratio", "signal_bps", "noise_bps")
+    )
+    est = stats.statistic_ci((ratio,), np.median, paired=False)
+    samples = 2 * (1.96 / est.value) ** 2
+    lines = [
+        f"How much one turn's reward says about the move (same command, {len(rows)} turns of the greedy "
+        "reference in the first evaluation episodes; data "
+        "[`figures/reward_snr.csv`](figures/reward_snr.csv)): "
+        f"on the mean channel the best move beats the median move by a median {np.median(signal) / 1e3:.2f} "
+        f"kb/s of sum rate, while redrawing the Rayleigh fading (as every second does) spreads the sum rate "
+        f"of one fixed action by a median std of {np.median(noise) / 1e3:.2f} kb/s: a signal-to-noise ratio "
+        f"of {stats.format_ci(est, digits=3)} (median; 95 % bootstrap CI over the turns, taken as "
+        "independent). Telling two moves "
+        f"apart at that ratio from single turns takes about 2·(1.96/ratio)² ≈ {samples:,.0f} turns of the "
+        "same state and moves; the whole budget is 162,000 turns over a continuous state and 217 actions.",
+        "",
+    ]
+    return lines, f"one turn's reward tells the moves apart at a signal-to-noise ratio of {est.value:.3f}"
+
+
+def _fading_test(results: Results) -> tuple[list[str], str | None]:
+    """D1: SDQN trained and evaluated on the mean channel (no fading); (lines, finding or None)."""
+    runs, greedy = results.get(NO_FADING), results.get(GREEDY_NO_FADING)
+    if len(runs) < 2:
+        return [f"The no-fading test (`{NO_FADING}`) has fewer than 2 seeds: not run yet.", ""], None
+    gain, final = learning_gain(runs), stats.mean_ci(per_seed(runs, final_throughput))
+    reference = (
+        f"; greedy on the same env: {stats.format_ci(reference_estimate(greedy)[0], digits=2)} Mb"
+        if greedy
+        else ""
+    )
+    lines = [
+        f"The same SDQN trained and evaluated without fading (`fading=False`, D1, {len(runs)} seeds): final "
+        f"throughput {stats.format_ci(final, digits=2)} Mb{reference}; final vs first evaluation point: "
+        f"{stats.format_ci(gain, percent=True)}.",
+        "",
+    ]
+    if gain.has_ci and gain.low > 0:
+        return lines, (
+            f"without fading the same learner learns ({stats.format_ci(gain, percent=True)} over its "
+            "untrained network, D1), so the fading noise in the reward is a measured cause"
+        )
+    return lines, (
+        f"even without fading it does not learn measurably ({stats.format_ci(gain, percent=True)}, D1), "
+        "so the fading noise alone does not explain it"
+    )
 
 
 def _geometry_test(results: Results) -> tuple[list[str], str | None]:
@@ -178,7 +238,7 @@ def _geometry_test(results: Results) -> tuple[list[str], str | None]:
     plain, located = results.get(SDQN), results.get(GEOMETRY)
     if len(plain) < 2 or len(located) < 2:
         return [
-            f"The test of this reason (`{GEOMETRY}`, below) has fewer than 2 seeds: not run yet.",
+            f"The geometry test (`{GEOMETRY}`) has fewer than 2 seeds: not run yet.",
             "",
         ], None
     est = stats.ratio_ci(per_seed(located, final_throughput), per_seed(plain, final_throughput))
@@ -218,8 +278,14 @@ def _losses_section(results: Results, docs_dir: Path | None = None) -> list[str]
     lines = ["## Where SDQN loses, and the likeliest reason", ""]
     if docs_dir is not None:
         lines += _ablation_lines(docs_dir)
-    geometry_lines, finding = _geometry_test(results)
-    lines += geometry_lines
+    findings = []
+    for part in (
+        _geometry_test(results),
+        _snr_lines(docs_dir) if docs_dir else ([], None),
+        _fading_test(results),
+    ):
+        lines += part[0]
+        findings += [part[1]] if part[1] else []
     if len(sdqn) < 2:
         return [*lines, "Fewer than 2 SDQN seeds: no comparison can be made.", ""]
     mine = per_seed(sdqn, final_throughput)
@@ -285,8 +351,7 @@ def _losses_section(results: Results, docs_dir: Path | None = None) -> list[str]
             "the "
             "limit is what this learner reaches with the paper's hyperparameters, not a short budget"
         )
-    if finding:
-        reason += f"; {finding}"
+    reason = "; ".join([reason, *findings])
     return [*lines, f"SDQN loses to: {names}. Likeliest reason, from the measurements above: {reason}.", ""]
 
 

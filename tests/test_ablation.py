@@ -1,13 +1,15 @@
 """The greedy ablation diagnostic: restricted greedy policies only take the allowed actions."""
 
+import csv
 import types
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 
 import envs  # noqa: F401  (registers UAVNoma-v0)
 from envs.uav_noma.actions import HOVER
-from experiments.ablation import VARIANTS, RestrictedGreedy, run
+from experiments.ablation import VARIANTS, RestrictedGreedy, reward_signal_to_noise, run
 
 
 def test_restricted_greedy_keeps_to_its_actions():
@@ -30,3 +32,26 @@ def test_run_reports_every_variant_with_a_ci():
     for r in rows:
         assert np.isfinite([r["mean_mb"], r["ci_low_mb"], r["ci_high_mb"]]).all()
         assert r["ci_low_mb"] <= r["mean_mb"] <= r["ci_high_mb"]
+
+
+def test_reward_signal_to_noise_rows():
+    rows = reward_signal_to_noise(n_episodes=1, every=60, n_draws=20)
+    assert 1 <= len(rows) <= 540 // 60  # turns 0, 60, ... of UAVs that serve users
+    for r in rows:
+        assert r["signal_bps"] >= 0  # best move minus the median move
+        assert r["noise_bps"] > 0  # Rayleigh fading always moves the sum rate
+        assert r["ratio"] == r["signal_bps"] / r["noise_bps"]
+
+
+def test_report_reads_the_signal_to_noise_rows(tmp_path: Path):
+    from experiments.report import _snr_lines
+
+    assert _snr_lines(tmp_path) == ([], None)  # not measured yet: the report says nothing
+    (tmp_path / "figures").mkdir()
+    with open(tmp_path / "figures" / "reward_snr.csv", "w", newline="") as file:
+        writer = csv.DictWriter(file, fieldnames=["signal_bps", "noise_bps", "ratio"])
+        writer.writeheader()
+        writer.writerows({"signal_bps": s, "noise_bps": 100.0, "ratio": s / 100} for s in (1.0, 2.0, 3.0))
+    lines, finding = _snr_lines(tmp_path)
+    assert "ratio of 0.020" in finding  # the median of 0.01, 0.02, 0.03
+    assert "2·(1.96/ratio)² ≈ 19,208 turns" in lines[0]  # 2·98²
