@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import json
 import statistics
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -66,6 +66,15 @@ def _campaign_log(results: Results) -> list[dict[str, Any]]:
     return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
 
 
+def _busy_seconds(log: Sequence[Mapping[str, Any]]) -> float:
+    """Seconds during which at least one campaign invocation ran (overlapping invocations count once)."""
+    total, end = 0.0, -np.inf
+    for start, finish in sorted((e["started"], e["finished"]) for e in log):
+        total += max(0.0, finish - max(start, end))
+        end = max(end, finish)
+    return total
+
+
 def _wall_section(results: Results) -> list[str]:
     log = _campaign_log(results)
     budget = results.budget()
@@ -77,8 +86,9 @@ def _wall_section(results: Results) -> list[str]:
         cores = sorted({str(e.get("cpu_count")) for e in log})
         jobs = sorted({str(e.get("jobs")) for e in log})
         lines.append(
-            f"Wall time of the campaign here: **{_hours(sum(e['wall_s'] for e in log))}** over {len(log)} "
-            f"invocation(s) of the campaign runner on {', '.join(hosts)} ({'/'.join(cores)} cores, "
+            f"Wall time of the campaign here: **{_hours(_busy_seconds(log))}** over {len(log)} "
+            f"invocation(s) of the campaign runner, overlapping ones counted once, on {', '.join(hosts)} "
+            f"({'/'.join(cores)} cores, "
             f"`-j {'/'.join(jobs)}`); the runs themselves took {_hours(run_time)} of worker time in total."
         )
     else:

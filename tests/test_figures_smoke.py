@@ -306,3 +306,11 @@ def test_a_failing_run_is_reported_and_the_campaign_goes_on(tmp_path: Path) -> N
         (folder / campaign.FAILED).is_file() and not is_done(folder) and not (folder / campaign.LOCK).exists()
     )
     assert "Traceback" in (folder / "worker.log").read_text()
+
+
+def test_campaign_wall_time_counts_overlapping_invocations_once() -> None:
+    from experiments.report import _busy_seconds
+
+    log = [{"started": 0, "finished": 10}, {"started": 5, "finished": 12}, {"started": 20, "finished": 25}]
+    assert _busy_seconds(log) == 17  # [0, 12] and [20, 25]
+    assert _busy_seconds([]) == 0
