@@ -10,8 +10,12 @@ A second diagnostic, :func:`reward_signal_to_noise`, measures how well one turn'
 apart: the spread of the mean-channel reward over the 7 moves (best gear each) against the spread that
 Rayleigh fading alone gives the reward of one fixed action.
 
-Run: ``python -m experiments.ablation [--docs docs]`` → ``<docs>/figures/greedy_ablation.csv`` and
-``<docs>/figures/reward_snr.csv``.
+A third, :func:`q_ranking`, asks whether a trained Q-network ranks a turn's actions as their true
+one-step rewards do; on the mean channel (``fading=False``) those rewards are exact, and for a run
+trained with γ = 0 its Q-values should equal them.
+
+Run: ``python -m experiments.ablation [--docs docs] [--q-run results/D1/sdqn_bandit/seed0]`` →
+``<docs>/figures/greedy_ablation.csv``, ``reward_snr.csv`` and (when the run exists) ``q_ranking.csv``.
 """
 
 from __future__ import annotations
@@ -19,6 +23,7 @@ from __future__ import annotations
 import argparse
 import csv
 import dataclasses
+import json
 import types
 from pathlib import Path
 from typing import Any
@@ -29,7 +34,7 @@ import numpy as np
 from envs.uav_noma.actions import HOVER
 from envs.uav_noma.channel import draw_fading
 from envs.uav_noma.policies import GreedyPolicy
-from envs.uav_noma.reward import candidate_rates_bps
+from envs.uav_noma.reward import candidate_rates_bps, qos_penalty_exponent, reward
 from experiments import stats
 from experiments.evaluation import EVAL_SEEDS, evaluate
 
@@ -124,6 +129,58 @@ def reward_signal_to_noise(
     return rows
 
 
+def true_rewards(sim: Any, valid: np.ndarray) -> np.ndarray:
+    """The reward eq. 26 gives each valid action of the acting UAV now, on the mean channel, shape (n,)."""
+    cfg = sim.cfg
+    rates = candidate_rates_bps(
+        cfg, sim.table, sim.links(mean_channel=True), sim.acting_uav, valid, sim.lower_m, sim.upper_m
+    )
+    return np.array(
+        [reward(r.sum(), qos_penalty_exponent(r, cfg.qos_rate_bps, rates), cfg.reward_scale) for r in rates]
+    )
+
+
+def q_ranking(
+    model: Any, env_kwargs: dict[str, Any], n_episodes: int = 2, every: int = 5
+) -> list[dict[str, float]]:
+    """A Q-network's values of a turn's valid actions against their true one-step rewards.
+
+    Plays the model's greedy policy on the first evaluation episodes; at every ``every``-th turn of a UAV
+    with users: Spearman ρ between Q and the true reward over the valid actions, the regret of the chosen
+    action as a fraction of the best − median reward gap, the RMS error of Q against the reward (the
+    target of a γ = 0 learner) and the std of the reward over the actions (the gap it must resolve).
+    """
+    import torch
+    from scipy.stats import spearmanr
+
+    env = gym.make("UAVNoma-v0", **env_kwargs)
+    sim, rows = env.unwrapped.sim, []
+    for episode_seed in EVAL_SEEDS[:n_episodes]:
+        obs, _ = env.reset(seed=episode_seed)
+        done, turn = False, 0
+        while not done:
+            if turn % every == 0 and sim.cluster_sizes[sim.acting_uav] > 0:
+                valid = sim.valid_actions()
+                target = true_rewards(sim, valid)
+                with torch.no_grad():
+                    q = model.q_net(model.policy.obs_to_tensor(obs)[0])[0].numpy()[valid]
+                gap = target.max() - np.median(target)
+                rows.append(
+                    {
+                        "spearman": float(spearmanr(q, target).statistic),
+                        "regret_of_gap": float((target.max() - target[np.argmax(q)]) / gap)
+                        if gap > 0
+                        else 0.0,
+                        "q_rmse": float(np.sqrt(np.mean((q - target) ** 2))),
+                        "reward_std": float(target.std()),
+                    }
+                )
+            action, _ = model.predict(obs, deterministic=True)
+            obs, _, terminated, truncated, _ = env.step(int(action))
+            done, turn = terminated or truncated, turn + 1
+    return rows
+
+
 def _write_rows(rows: list[dict[str, Any]], out: Path) -> None:
     out.parent.mkdir(parents=True, exist_ok=True)
     with open(out, "w", newline="") as file:
@@ -137,6 +194,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--docs", type=Path, default=Path("docs"))
     parser.add_argument("--episodes", type=int, default=len(EVAL_SEEDS))
+    parser.add_argument("--q-run", type=Path, default=Path("results/D1/sdqn_bandit/seed0"))
     parser.add_argument("--snr-episodes", type=int, default=4, help="episodes of the signal-to-noise check")
     args = parser.parse_args()
     rows = run(args.episodes)
@@ -148,6 +206,16 @@ def main() -> None:
     snr = reward_signal_to_noise(args.snr_episodes)
     print(f"median move signal / fading noise: {np.median([r['ratio'] for r in snr]):.3f} ({len(snr)} turns)")
     _write_rows(snr, args.docs / "figures" / "reward_snr.csv")
+    if args.q_run.is_dir():
+        from experiments.campaign import SPEC, zoo_env_kwargs
+        from experiments.evaluation import load_model
+
+        spec = json.loads((args.q_run / SPEC).read_text())
+        env_kwargs = {**zoo_env_kwargs(spec["algo"]), **spec["budget"]["env_kwargs"], **spec["env_kwargs"]}
+        (final,) = args.q_run.glob("logs/*/*/UAVNoma-v0.zip")
+        ranks = q_ranking(load_model(final, spec["algo"]), env_kwargs)
+        print(f"{args.q_run}: median Spearman ρ(Q, reward) {np.median([r['spearman'] for r in ranks]):.2f}")
+        _write_rows(ranks, args.docs / "figures" / "q_ranking.csv")
 
 
 if __name__ == "__main__":

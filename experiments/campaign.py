@@ -174,6 +174,15 @@ RUNS: tuple[RunSpec, ...] = (
         env_kwargs=USER_OFFSETS,
     ),
     RunSpec("D1", "sdqn_no_fading", "SDQN-3D, no fading", "train", "sdqn", env_kwargs=NO_FADING),
+    RunSpec(  # the easiest case, greedy's own problem: one-step reward (γ = 0), mean channel, users located
+        "D1",
+        "sdqn_bandit",
+        "SDQN-3D, γ = 0, no fading, users' offsets",
+        "train",
+        "sdqn",
+        params={"gamma": 0.0},
+        env_kwargs={**NO_FADING, **USER_OFFSETS},
+    ),
     RunSpec(
         "D1", "greedy_no_fading", "greedy, no fading", "scripted", "greedy", env_kwargs=NO_FADING, seeds="one"
     ),
@@ -197,7 +206,7 @@ FIGURE_RUNS: dict[str, tuple[str, ...]] = {
         "F5/random",
     ),
     "F6": ("F6/outage",),
-    "D1": ("F1/sdqn", "D1/sdqn_user_offsets", "D1/sdqn_no_fading", "D1/greedy_no_fading"),
+    "D1": ("F1/sdqn", "D1/sdqn_user_offsets", "D1/sdqn_no_fading", "D1/greedy_no_fading", "D1/sdqn_bandit"),
     "T1": (
         "F1/sdqn",
         "F1/sdqn_oma",

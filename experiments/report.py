@@ -37,7 +37,7 @@ REQUIRED_SEEDS = {"F1": 5, "F3": 5, "F5": 5, "T1": 5, "F4": 3}
 """The issue's minimum seeds at the paper's budget; fewer is reported as such."""
 SDQN = "F1/sdqn"
 GEOMETRY = "D1/sdqn_user_offsets"
-NO_FADING, GREEDY_NO_FADING = "D1/sdqn_no_fading", "D1/greedy_no_fading"
+NO_FADING, GREEDY_NO_FADING, BANDIT = "D1/sdqn_no_fading", "D1/greedy_no_fading", "D1/sdqn_bandit"
 
 
 def _hours(seconds: float) -> str:
@@ -178,10 +178,11 @@ def _ablation_lines(docs_dir: Path) -> list[str]:
         *table,
         "",
         "Most of it comes from moving towards the users: users drive at up to 10 m/s, a UAV flies 5 m per "
-        "second, so one that does not keep heading for its users falls behind. Two things can stop a "
-        "learner from finding those moves, and each is tested below: the abstracted state of eq. 22 (own "
+        "second, so one that does not keep heading for its users falls behind. Three things could stop a "
+        "learner from finding those moves, each tested below: (1) the abstracted state of eq. 22 (own "
         "position, the other UAVs, sorted CSI) says how strong each link is but not where the users are; "
-        "and one turn's reward may barely depend on the move.",
+        "(2) one turn's reward may barely depend on the move next to its fading noise; (3) the Q-network "
+        "may not resolve the small differences between the actions' values even without (1) and (2).",
         "",
     ]
 
@@ -268,10 +269,19 @@ def _geometry_test(results: Results) -> tuple[list[str], str | None]:
         f"vs its first evaluation point: {stats.format_ci(gain, percent=True)}.",
         "",
     ]
+    greedy = results.get("F5/greedy")
+    closed = (
+        (means[GEOMETRY].value - means[SDQN].value)
+        / (reference_estimate(greedy)[0].value - means[SDQN].value)
+        if greedy
+        else float("nan")
+    )
     if est.has_ci and est.low > 0:
+        share = "the main cause" if closed >= 0.5 else "a small part of the cause"
         finding = (
             f"adding the users' offsets to the state raises the final throughput by "
-            f"{stats.format_ci(est, percent=True)} (D1), so the missing user geometry is a measured cause"
+            f"{stats.format_ci(est, percent=True)} (D1) but closes {closed:.0%} of the gap to greedy, so the "
+            f"missing user geometry is {share}"
         )
     elif est.has_ci and est.high < 0:
         finding = f"adding the users' offsets lowers it ({stats.format_ci(est, percent=True)}, D1)"
@@ -281,6 +291,50 @@ def _geometry_test(results: Results) -> tuple[list[str], str | None]:
             "D1), so the missing geometry alone does not explain the loss"
         )
     return lines, finding
+
+
+def _bandit_test(results: Results, docs_dir: Path | None) -> tuple[list[str], str | None]:
+    """D1: SDQN on greedy's own one-step problem, and how its Q-values rank actions; (lines, finding)."""
+    runs, greedy = results.get(BANDIT), results.get(GREEDY_NO_FADING)
+    if len(runs) < 2 or not greedy:
+        return [f"The one-step test (`{BANDIT}`) has fewer than 2 seeds: not run yet.", ""], None
+    final = stats.mean_ci(per_seed(runs, final_throughput))
+    ceiling = reference_estimate(greedy)[0]
+    lines = [
+        "The easiest case (D1, `sdqn_bandit`): γ = 0, no fading and the users' offsets in the state, so the "
+        "Q-value of an action is just its one-step reward, which greedy maximizes exactly; "
+        f"{len(runs)} seeds, everything else the paper's. Final throughput "
+        f"{stats.format_ci(final, digits=2)} Mb, greedy on the same env "
+        f"{stats.format_ci(ceiling, digits=2)} Mb.",
+        "",
+    ]
+    path = None if docs_dir is None else docs_dir / "figures" / "q_ranking.csv"
+    if path is None or not path.is_file():
+        return lines, None
+    import csv
+
+    rows = list(csv.DictReader(path.open()))
+    median = {k: float(np.nanmedian([float(r[k]) for r in rows])) for k in rows[0]}
+    lines += [
+        f"Its seed-0 network against the true one-step rewards of every valid action, at {len(rows)} turns "
+        "of its own evaluation episodes (`python -m experiments.ablation`, data "
+        "[`figures/q_ranking.csv`](figures/q_ranking.csv); medians over turns): the RMS error of Q is "
+        f"{median['q_rmse']:.2f} while the rewards differ across actions by a std of "
+        f"{median['reward_std']:.2f} (reward units); Spearman ρ(Q, reward) = {median['spearman']:.2f}; the "
+        f"chosen action gives up {median['regret_of_gap']:.0%} of the best − median reward gap.",
+        "",
+    ]
+    if median["q_rmse"] > median["reward_std"]:
+        return lines, (
+            f"even on greedy's own one-step problem (D1 `sdqn_bandit`: {final.value:.2f} Mb vs greedy's "
+            f"{ceiling.value:.2f} Mb) its Q-values err by more ({median['q_rmse']:.2f} RMS) than the "
+            f"actions differ ({median['reward_std']:.2f} std), so it cannot rank them: the action gap is "
+            "below the approximation error of this network at this budget"
+        )
+    return lines, (
+        f"on greedy's own one-step problem (D1 `sdqn_bandit`) it reaches {final.value:.2f} Mb vs greedy's "
+        f"{ceiling.value:.2f} Mb, with Q-values that rank actions with Spearman ρ = {median['spearman']:.2f}"
+    )
 
 
 def _losses_section(results: Results, docs_dir: Path | None = None) -> list[str]:
@@ -293,6 +347,7 @@ def _losses_section(results: Results, docs_dir: Path | None = None) -> list[str]
         _geometry_test(results),
         _snr_lines(docs_dir) if docs_dir else ([], None),
         _fading_test(results),
+        _bandit_test(results, docs_dir),
     ):
         lines += part[0]
         findings += [part[1]] if part[1] else []

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
+import pytest
 
 import envs  # noqa: F401  (registers UAVNoma-v0)
 from envs.uav_noma.actions import HOVER
@@ -55,3 +56,30 @@ def test_report_reads_the_signal_to_noise_rows(tmp_path: Path):
     lines, finding = _snr_lines(tmp_path)
     assert "ratio of 0.020" in finding  # the median of 0.01, 0.02, 0.03
     assert "2·(1.96/ratio)² ≈ 19,208 turns" in lines[0]  # 2·98²
+
+
+def test_true_rewards_are_what_the_env_pays_on_the_mean_channel():
+    from experiments.ablation import true_rewards
+
+    env = gym.make("UAVNoma-v0", fading=False, duration_s=5.0)
+    env.reset(seed=3)
+    sim, rng = env.unwrapped.sim, np.random.default_rng(0)
+    for _ in range(9):
+        valid = sim.valid_actions()
+        expected = true_rewards(sim, valid)
+        i = int(rng.integers(valid.size))
+        _, paid, *_ = env.step(int(valid[i]))
+        assert paid == pytest.approx(expected[i], rel=1e-9)
+
+
+def test_q_ranking_rows_of_an_untrained_network():
+    from experiments.ablation import q_ranking
+    from sb3_sdqn.dqn import MaskedSharedDQN
+
+    kwargs = {"fading": False, "duration_s": 10.0}
+    model = MaskedSharedDQN("MaskedDQNPolicy", gym.make("UAVNoma-v0", **kwargs), seed=0, device="cpu")
+    rows = q_ranking(model, kwargs, n_episodes=1, every=3)
+    assert rows and len(rows) <= 10 * 3 // 3
+    for r in rows:
+        assert -1 <= r["spearman"] <= 1 or np.isnan(r["spearman"])  # NaN: all rewards equal
+        assert r["regret_of_gap"] >= 0 and r["q_rmse"] >= 0 and r["reward_std"] >= 0
