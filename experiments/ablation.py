@@ -148,7 +148,9 @@ def q_ranking(
     Plays the model's greedy policy on the first evaluation episodes; at every ``every``-th turn of a UAV
     with users: Spearman ρ between Q and the true reward over the valid actions, the regret of the chosen
     action as a fraction of the best − median reward gap, the RMS error of Q against the reward (the
-    target of a γ = 0 learner) and the std of the reward over the actions (the gap it must resolve).
+    target of a γ = 0 learner), the same with both centred on their mean over the actions (the error in
+    the differences between actions, which is what ranking needs) and the std of the reward over the
+    actions (the differences it must resolve).
     """
     import torch
     from scipy.stats import spearmanr
@@ -172,6 +174,7 @@ def q_ranking(
                         if gap > 0
                         else 0.0,
                         "q_rmse": float(np.sqrt(np.mean((q - target) ** 2))),
+                        "q_centred_rmse": float(np.std((q - q.mean()) - (target - target.mean()))),
                         "reward_std": float(target.std()),
                     }
                 )

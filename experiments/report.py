@@ -318,18 +318,20 @@ def _bandit_test(results: Results, docs_dir: Path | None) -> tuple[list[str], st
     lines += [
         f"Its seed-0 network against the true one-step rewards of every valid action, at {len(rows)} turns "
         "of its own evaluation episodes (`python -m experiments.ablation`, data "
-        "[`figures/q_ranking.csv`](figures/q_ranking.csv); medians over turns): the RMS error of Q is "
-        f"{median['q_rmse']:.2f} while the rewards differ across actions by a std of "
-        f"{median['reward_std']:.2f} (reward units); Spearman ρ(Q, reward) = {median['spearman']:.2f}; the "
-        f"chosen action gives up {median['regret_of_gap']:.0%} of the best − median reward gap.",
+        "[`figures/q_ranking.csv`](figures/q_ranking.csv); medians over turns): the rewards differ across "
+        f"actions by a std of {median['reward_std']:.2f} (reward units), while Q's differences between "
+        f"actions err by {median['q_centred_rmse']:.2f} RMS (Q itself by {median['q_rmse']:.2f}); Spearman "
+        f"ρ(Q, reward) = {median['spearman']:.2f}; the chosen action gives up "
+        f"{median['regret_of_gap']:.0%} of the best − median reward gap.",
         "",
     ]
-    if median["q_rmse"] > median["reward_std"]:
+    if median["q_centred_rmse"] > median["reward_std"]:
         return lines, (
             f"even on greedy's own one-step problem (D1 `sdqn_bandit`: {final.value:.2f} Mb vs greedy's "
-            f"{ceiling.value:.2f} Mb) its Q-values err by more ({median['q_rmse']:.2f} RMS) than the "
-            f"actions differ ({median['reward_std']:.2f} std), so it cannot rank them: the action gap is "
-            "below the approximation error of this network at this budget"
+            f"{ceiling.value:.2f} Mb) its Q-values' differences between actions err by more "
+            f"({median['q_centred_rmse']:.2f} RMS) than the actions differ ({median['reward_std']:.2f} std), "
+            "so it cannot rank them: the action gap is below the approximation error of this network at "
+            "this budget"
         )
     return lines, (
         f"on greedy's own one-step problem (D1 `sdqn_bandit`) it reaches {final.value:.2f} Mb vs greedy's "

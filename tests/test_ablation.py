@@ -82,4 +82,5 @@ def test_q_ranking_rows_of_an_untrained_network():
     assert rows and len(rows) <= 10 * 3 // 3
     for r in rows:
         assert -1 <= r["spearman"] <= 1 or np.isnan(r["spearman"])  # NaN: all rewards equal
-        assert r["regret_of_gap"] >= 0 and r["q_rmse"] >= 0 and r["reward_std"] >= 0
+        assert r["regret_of_gap"] >= 0 and r["reward_std"] >= 0
+        assert 0 <= r["q_centred_rmse"] <= r["q_rmse"] + 1e-12  # centring removes the common offset
