@@ -62,6 +62,8 @@ FINAL_FRACTION = 5 / 6
 """Evaluation points after this fraction of the budget are the "final" ones (ε = 0 from 250/300 on)."""
 F2_FRACTIONS = (1 / 3, 5 / 6)
 """F2's checkpoints: episodes 100 and 250 of 300 (paper §V), scaled to the budget."""
+DIAGNOSTIC_SEEDS = 3
+"""Seeds of a D1 diagnostic run: enough for a CI; they explain a result, they are not a claim."""
 DQN_FAMILY = ("sdqn", "mutual", "sdqn2d", "sdqn_nomask", "sdqn_oma", "sdqn_norecluster", "dqn")
 
 
@@ -77,7 +79,8 @@ class RunSpec:
     :param algo: zoo ALGO (``zoo_configs/<algo>.yml``) or scripted policy name.
     :param params: hyperparameter overrides (rl-zoo3 ``-params``), the paper's own variations only.
     :param env_kwargs: config overrides merged over the YAML's ``env_kwargs``.
-    :param seeds: ``"main"`` (``--seeds``), ``"f4"`` (``--f4-seeds``) or ``"one"`` (deterministic policy).
+    :param seeds: ``"main"`` (``--seeds``), ``"f4"`` (``--f4-seeds``), ``"diagnostic"`` (``--seeds``, at
+        most :data:`DIAGNOSTIC_SEEDS`) or ``"one"`` (deterministic policy).
     :param eval_points: ``"all"`` checkpoints (a training curve) or ``"final"`` ones only (F4).
     :param record_f2: also record F2's trajectories.
     :param smoke: part of ``--budget smoke`` (all but most of F4's grid: the smoke covers every code path).
@@ -172,8 +175,17 @@ RUNS: tuple[RunSpec, ...] = (
         "train",
         "sdqn",
         env_kwargs=USER_OFFSETS,
+        seeds="diagnostic",
     ),
-    RunSpec("D1", "sdqn_no_fading", "SDQN-3D, no fading", "train", "sdqn", env_kwargs=NO_FADING),
+    RunSpec(
+        "D1",
+        "sdqn_no_fading",
+        "SDQN-3D, no fading",
+        "train",
+        "sdqn",
+        env_kwargs=NO_FADING,
+        seeds="diagnostic",
+    ),
     RunSpec(  # the easiest case, greedy's own problem: one-step reward (γ = 0), mean channel, users located
         "D1",
         "sdqn_bandit",
@@ -182,6 +194,7 @@ RUNS: tuple[RunSpec, ...] = (
         "sdqn",
         params={"gamma": 0.0},
         env_kwargs={**NO_FADING, **USER_OFFSETS},
+        seeds="diagnostic",
     ),
     RunSpec(
         "D1", "greedy_no_fading", "greedy, no fading", "scripted", "greedy", env_kwargs=NO_FADING, seeds="one"
@@ -305,7 +318,10 @@ class Run:
 
 
 def seeds_of(spec: RunSpec, n_seeds: int, n_f4_seeds: int) -> range:
-    return {"main": range(n_seeds), "f4": range(n_f4_seeds), "one": range(1)}[spec.seeds]
+    diagnostic = range(min(n_seeds, DIAGNOSTIC_SEEDS))
+    return {"main": range(n_seeds), "f4": range(n_f4_seeds), "diagnostic": diagnostic, "one": range(1)}[
+        spec.seeds
+    ]
 
 
 def select_runs(
