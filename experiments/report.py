@@ -118,13 +118,17 @@ def _budget_section(results: Results, infos: Mapping[str, FigureInfo]) -> list[s
         "|---|---|---|---|---|",
     ]
     for name in ("F1", "F2", "F3", "F4", "F5", "F6", "T1", "D1"):
-        counts = [len(results.get(k)) for k in dict.fromkeys(FIGURE_RUNS[name])]
+        keys = list(dict.fromkeys(FIGURE_RUNS[name]))
+        counts = [len(results.get(k)) for k in keys]
         present = [c for c in counts if c]
-        seeds = (
-            f"{min(present)}–{max(present)}" if present and min(present) != max(present) else str(max(counts))
-        )
+        # A deterministic reference (one run) meets any seed requirement by being there.
+        seeded = [len(results.get(k)) for k in keys if SPECS[k].seeds != "one" and results.get(k)]
+        shown = seeded or present or [0]
+        seeds = f"{min(shown)}–{max(shown)}" if min(shown) != max(shown) else str(max(shown))
+        seeds += " (+ 1 run per deterministic reference)" if 0 < len(seeded) < len(present) else ""
         need = REQUIRED_SEEDS.get(name)
-        ok = paper and need is not None and present and min(present) >= need and len(present) == len(counts)
+        enough = need is not None and all(c >= need for c in seeded)
+        ok = paper and enough and len(present) == len(counts)
         if name in ("F2", "F6"):
             status = "complete" if present else "missing"
         elif ok:
@@ -135,7 +139,7 @@ def _budget_section(results: Results, infos: Mapping[str, FigureInfo]) -> list[s
                 if paper
                 else [f"budget '{budget['name'] if budget else 'none'}', not the paper's 300 episodes"]
             )
-            if need is not None and (not present or min(present) < need):
+            if need is not None and (not present or not enough):
                 short.append(f"fewer than {need} seeds")
             if len(present) < len(counts):
                 short.append(f"{len(counts) - len(present)} variant(s) missing")

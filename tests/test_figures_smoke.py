@@ -314,3 +314,20 @@ def test_campaign_wall_time_counts_overlapping_invocations_once() -> None:
     log = [{"started": 0, "finished": 10}, {"started": 5, "finished": 12}, {"started": 20, "finished": 25}]
     assert _busy_seconds(log) == 17  # [0, 12] and [20, 25]
     assert _busy_seconds([]) == 0
+
+
+def test_a_deterministic_reference_meets_the_seed_requirement_with_one_run(tmp_path: Path) -> None:
+    from experiments.campaign import FIGURE_RUNS, SPECS
+    from experiments.report import _budget_section
+
+    paper = {"name": "paper", "episodes": 300}
+
+    def runs(key: str, n: int) -> list[RunData]:
+        return [RunData(seed, {"budget": paper}, tmp_path) for seed in range(n)]
+
+    five = {k: runs(k, 1 if SPECS[k].seeds == "one" else 5) for k in FIGURE_RUNS["F5"]}
+    row = next(line for line in _budget_section(Results(tmp_path, five), {}) if line.startswith("| F5 "))
+    assert "meets the requirement" in row and "5 (+ 1 run per deterministic reference)" in row
+    four = {**five, "F5/dqn": runs("F5/dqn", 4)}
+    row = next(line for line in _budget_section(Results(tmp_path, four), {}) if line.startswith("| F5 "))
+    assert "fewer than 5 seeds" in row
