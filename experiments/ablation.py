@@ -39,6 +39,12 @@ from experiments import stats
 from experiments.evaluation import EVAL_SEEDS, evaluate
 
 
+def turn_rates_bps(sim: Any, actions: np.ndarray, links: Any = None) -> np.ndarray:
+    """User rates (n, K), bit/s, had the acting UAV taken each of ``actions``; default: the mean channel."""
+    links = sim.links(mean_channel=True) if links is None else links
+    return candidate_rates_bps(sim.cfg, sim.table, links, sim.acting_uav, actions, sim.lower_m, sim.upper_m)
+
+
 class RestrictedGreedy(GreedyPolicy):
     """The greedy reference over a subset of the valid actions.
 
@@ -60,9 +66,7 @@ class RestrictedGreedy(GreedyPolicy):
         if self.gears == "middle" and table.n_gears[n] > 0:
             keep &= table.gear[valid] == table.n_gears[n] // 2
         valid = valid[keep] if keep.any() else valid
-        rates = candidate_rates_bps(
-            cfg, table, sim.links(mean_channel=True), u, valid, sim.lower_m, sim.upper_m
-        )
+        rates = turn_rates_bps(sim, valid)
         meets = np.all(rates >= cfg.qos_rate_bps, axis=1)
         score = rates.sum(axis=1) / 2.0 ** ((~meets) & meets.any())
         return int(valid[np.argmax(score)])
@@ -102,7 +106,7 @@ def reward_signal_to_noise(
     """
     env = gym.make("UAVNoma-v0")
     sim, rng, rows = env.unwrapped.sim, np.random.default_rng(seed), []
-    cfg, table = sim.cfg, sim.table
+    table = sim.table
     for episode_seed in EVAL_SEEDS[:n_episodes]:
         obs, _ = env.reset(seed=episode_seed)
         policy, done, turn = GreedyPolicy(env, seed), False, 0
@@ -110,7 +114,7 @@ def reward_signal_to_noise(
             u = sim.acting_uav
             if turn % every == 0 and sim.cluster_sizes[u] > 0:
                 valid, mean = sim.valid_actions(), sim.links(mean_channel=True)
-                rates = candidate_rates_bps(cfg, table, mean, u, valid, sim.lower_m, sim.upper_m).sum(axis=1)
+                rates = turn_rates_bps(sim, valid, mean).sum(axis=1)
                 moves = table.move[valid]
                 best_per_move = np.array([rates[moves == m].max() for m in np.unique(moves)])
                 chosen = valid[[np.argmax(rates)]]
@@ -118,9 +122,7 @@ def reward_signal_to_noise(
                 for _ in range(n_draws):
                     fading = draw_fading(rng, mean.gain.shape)
                     links = dataclasses.replace(mean, fading=fading, gain=fading * mean.gain)
-                    noisy.append(
-                        candidate_rates_bps(cfg, table, links, u, chosen, sim.lower_m, sim.upper_m).sum()
-                    )
+                    noisy.append(turn_rates_bps(sim, chosen, links).sum())
                 signal, noise = best_per_move.max() - np.median(best_per_move), float(np.std(noisy))
                 rows.append({"signal_bps": signal, "noise_bps": noise, "ratio": signal / noise})
             action, _ = policy.predict(obs)
@@ -132,9 +134,7 @@ def reward_signal_to_noise(
 def true_rewards(sim: Any, valid: np.ndarray) -> np.ndarray:
     """The reward eq. 26 gives each valid action of the acting UAV now, on the mean channel, shape (n,)."""
     cfg = sim.cfg
-    rates = candidate_rates_bps(
-        cfg, sim.table, sim.links(mean_channel=True), sim.acting_uav, valid, sim.lower_m, sim.upper_m
-    )
+    rates = turn_rates_bps(sim, valid)
     return np.array(
         [reward(r.sum(), qos_penalty_exponent(r, cfg.qos_rate_bps, rates), cfg.reward_scale) for r in rates]
     )

@@ -130,6 +130,11 @@ def first_interval_rate(run: RunData) -> float:
     return float(early.to_numpy().mean())
 
 
+def first_throughput(run: RunData) -> float:
+    """Evaluation throughput at the first evaluation point (before learning starts)."""
+    return float(run.curve["mean_throughput_mb"].iloc[0])
+
+
 def throughput_at(run: RunData, episode: float) -> float:
     """Evaluation throughput at the evaluation point nearest to ``episode``."""
     curve = run.curve
@@ -144,7 +149,7 @@ def per_seed(runs: Sequence[RunData], metric: Callable[[RunData], float]) -> np.
 def learning_gain(runs: Sequence[RunData]) -> stats.Estimate:
     """Final throughput vs the first evaluation point (the untrained network), paired by seed."""
     final = per_seed(runs, final_throughput)
-    first = per_seed(runs, lambda r: float(r.curve["mean_throughput_mb"].iloc[0]))
+    first = per_seed(runs, first_throughput)
     return stats.statistic_ci((final, first), _ratio_of_means, paired=True)
 
 
@@ -715,7 +720,7 @@ def _metric(name: str, budget: Mapping[str, Any] | None) -> Callable[[RunData], 
 def _early_ratio(runs: Sequence[RunData], budget: Mapping[str, Any] | None) -> stats.Estimate:
     """Per seed: throughput at episode 50 (scaled) vs at the first evaluation point; paired by seed."""
     at_50 = per_seed(runs, lambda r: throughput_at(r, _scale(50, budget)))
-    first = per_seed(runs, lambda r: float(r.curve["mean_throughput_mb"].iloc[0]))
+    first = per_seed(runs, first_throughput)
     return stats.statistic_ci((at_50, first), _ratio_of_means, paired=True)
 
 

@@ -159,14 +159,22 @@ def _late_slope(run: RunData) -> float:
     return float(np.polyfit(late["episode"], late["mean_throughput_mb"], 1)[0] * 100)
 
 
-def _ablation_lines(docs_dir: Path) -> list[str]:
-    """The greedy ablation (``python -m experiments.ablation``), when its CSV is there."""
-    path = docs_dir / "figures" / "greedy_ablation.csv"
-    if not path.is_file():
-        return []
+def _diagnostic_rows(docs_dir: Path, name: str) -> list[dict[str, str]] | None:
+    """The rows of ``<docs>/figures/<name>`` written by ``python -m experiments.ablation``; None if absent."""
     import csv
 
-    rows = list(csv.DictReader(path.open()))
+    path = docs_dir / "figures" / name
+    if not path.is_file():
+        return None
+    with path.open(newline="") as file:
+        return list(csv.DictReader(file))
+
+
+def _ablation_lines(docs_dir: Path) -> list[str]:
+    """The greedy ablation (``python -m experiments.ablation``), when its CSV is there."""
+    rows = _diagnostic_rows(docs_dir, "greedy_ablation.csv")
+    if rows is None:
+        return []
     table = [
         f"| {r['policy']} | {float(r['mean_mb']):.2f} "
         f"[{float(r['ci_low_mb']):.2f}, {float(r['ci_high_mb']):.2f}] |"
@@ -193,12 +201,9 @@ def _ablation_lines(docs_dir: Path) -> list[str]:
 
 def _snr_lines(docs_dir: Path) -> tuple[list[str], str | None]:
     """The reward's move signal vs its fading noise (``python -m experiments.ablation``); (lines, finding)."""
-    path = docs_dir / "figures" / "reward_snr.csv"
-    if not path.is_file():
+    rows = _diagnostic_rows(docs_dir, "reward_snr.csv")
+    if rows is None:
         return [], None
-    import csv
-
-    rows = list(csv.DictReader(path.open()))
     ratio, signal, noise = (
         np.array([float(r[k]) for r in rows]) for k in ("ratio", "signal_bps", "noise_bps")
     )
@@ -312,12 +317,9 @@ def _bandit_test(results: Results, docs_dir: Path | None) -> tuple[list[str], st
         f"{stats.format_ci(ceiling, digits=2)} Mb.",
         "",
     ]
-    path = None if docs_dir is None else docs_dir / "figures" / "q_ranking.csv"
-    if path is None or not path.is_file():
+    rows = None if docs_dir is None else _diagnostic_rows(docs_dir, "q_ranking.csv")
+    if rows is None:
         return lines, None
-    import csv
-
-    rows = list(csv.DictReader(path.open()))
     median = {k: float(np.nanmedian([float(r[k]) for r in rows])) for k in rows[0]}
     lines += [
         f"Its seed-0 network against the true one-step rewards of every valid action, at {len(rows)} turns "
