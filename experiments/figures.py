@@ -471,9 +471,54 @@ def _f4_key(n_uavs: int, n_users: int, speed: float, power: float) -> str:
     return "F1/sdqn" if point == DEFAULT_SCENARIO else f"F4/{f4_variant(n_uavs, n_users, speed, power)}"
 
 
+F4Point = tuple[int, int, float, float]
+"""(U, K, V_max in m/s, P_max in dBm)."""
+
+
+def _f4_power_means(by_seed: Mapping[float, Mapping[int, float]]) -> np.ndarray:
+    """Per seed, the mean over speeds; only seeds that finished at every speed (else the means mix speeds)."""
+    common = set.intersection(*(set(v) for v in by_seed.values())) if by_seed else set()
+    return np.array([np.mean([v[s] for v in by_seed.values()]) for s in sorted(common)], dtype=float)
+
+
+def f4_reading(values: Mapping[F4Point, Mapping[int, float]]) -> str:
+    """What F4 shows, in numbers: the change from the slowest to the fastest users per P_max, and the
+    higher vs the lower P_max (per seed, averaged over the speeds), per (U, K); ratios with 95 % CIs.
+
+    :param values: per point, the final throughput (Mb) of each seed that finished.
+    """
+    slow, fast = min(F4_SPEEDS_MPS), max(F4_SPEEDS_MPS)
+    low_p, high_p = min(F4_POWERS_DBM), max(F4_POWERS_DBM)
+    parts = []
+    for n_uavs, n_users in F4_SCENARIOS:
+
+        def at(speed: float, power: float, u: int = n_uavs, k: int = n_users) -> Mapping[int, float]:
+            return values.get((u, k, speed, power), {})
+
+        terms = []
+        for power in F4_POWERS_DBM:
+            if at(fast, power) and at(slow, power):
+                change = stats.ratio_ci(list(at(fast, power).values()), list(at(slow, power).values()))
+                terms.append(
+                    f"V_max {fast:g} vs {slow:g} m/s at {power:g} dBm: {stats.format_ci(change, True)}"
+                )
+        if all(at(v, p) for v in F4_SPEEDS_MPS for p in (low_p, high_p)):
+            high = _f4_power_means({v: at(v, high_p) for v in F4_SPEEDS_MPS})
+            low = _f4_power_means({v: at(v, low_p) for v in F4_SPEEDS_MPS})
+            if high.size and low.size:
+                change = stats.ratio_ci(high, low)
+                terms.append(f"P_max {high_p:g} vs {low_p:g} dBm: {stats.format_ci(change, True)}")
+        if terms:
+            parts.append(f"(U, K) = ({n_uavs}, {n_users}): " + ", ".join(terms))
+    if not parts:
+        return ""
+    return "Reading (ratios of mean final throughput, with their CIs): " + "; ".join(parts) + "."
+
+
 def figure_f4(results: Results, out: Path) -> FigureInfo:
     fig, axes = _figure(ncols=len(F4_SCENARIOS), width=11.0, height=4.6)
     rows, counts = [], {}
+    values: dict[F4Point, dict[int, float]] = {}
     for ax, (n_uavs, n_users) in zip(axes, F4_SCENARIOS, strict=True):
         for power in F4_POWERS_DBM:
             points = []
@@ -484,6 +529,7 @@ def figure_f4(results: Results, out: Path) -> FigureInfo:
                 if not runs:
                     continue
                 est = stats.mean_ci(per_seed(runs, final_throughput))
+                values[(n_uavs, n_users, speed, power)] = {r.seed: final_throughput(r) for r in runs}
                 points.append((speed, est))
                 rows.append([n_uavs, n_users, speed, power, est.n, est.value, est.low, est.high, key])
             if points:
@@ -521,8 +567,8 @@ def figure_f4(results: Results, out: Path) -> FigureInfo:
         '(the paper\'s "selected as per P_max" gives no rule). '
         f"{budget}. Seeds per point: {seeds} (the (3, 6), 10 m/s, 29 dBm point is F1's SDQN, with its seeds)"
         f"{f'; {missing} of {len(counts)} points have no finished run' if missing else ''}. "
-        f"Error bars: {stats.INTERVAL_METHOD}."
-    )
+        f"Error bars: {stats.INTERVAL_METHOD}. {f4_reading(values)}"
+    ).rstrip()
     return FigureInfo("F4", "F4: throughput vs user speed", caption, "F4.png", "F4.csv", counts)
 
 

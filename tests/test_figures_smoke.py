@@ -331,3 +331,22 @@ def test_a_deterministic_reference_meets_the_seed_requirement_with_one_run(tmp_p
     four = {**five, "F5/dqn": runs("F5/dqn", 4)}
     row = next(line for line in _budget_section(Results(tmp_path, four), {}) if line.startswith("| F5 "))
     assert "fewer than 5 seeds" in row
+
+
+def test_f4_reading_hand_values() -> None:
+    from experiments.figures import f4_reading
+
+    # (3, 6): 2 Mb at every speed at 23 dBm but 1 Mb at 20 m/s; 3 Mb everywhere at 29 dBm.
+    values = {
+        (3, 6, v, 23.0): {0: 1.0 if v == 20.0 else 2.0, 1: 1.0 if v == 20.0 else 2.0}
+        for v in (2.0, 5.0, 10.0, 20.0)
+    }
+    values |= {(3, 6, v, 29.0): {0: 3.0, 1: 3.0} for v in (2.0, 5.0, 10.0, 20.0)}
+    values[(3, 6, 2.0, 23.0)][2] = 100.0  # seed 2 finished at one speed only: left out of the power means
+    text = f4_reading(values)
+    # speed: 1 / mean(2, 2, 100) − 1 = −97.1 %; 1 / 1 at 29 dBm → 0; power: 3 / mean(2, 2, 2, 1) − 1 = +71.4 %
+    assert "(U, K) = (3, 6): V_max 20 vs 2 m/s at 23 dBm: -97.1 %" in text
+    assert "V_max 20 vs 2 m/s at 29 dBm: +0.0 % [+0.0, +0.0]" in text
+    assert "P_max 29 vs 23 dBm: +71.4 % [+71.4, +71.4]" in text
+    assert "(4, 10)" not in text  # no runs there
+    assert f4_reading({}) == ""
