@@ -110,37 +110,59 @@ F4_SMOKE_SPEEDS_MPS = (5.0, 10.0)
 DEFAULT_SCENARIO = {"n_uavs": 3, "n_users": 6, "max_user_speed_mps": 10.0, "max_tx_power_dbm": 29.0}
 
 
-def f4_variant(n_uavs: int, n_users: int, speed_mps: float, power_dbm: float) -> str:
-    return f"sdqn_U{n_uavs}K{n_users}_v{speed_mps:g}_p{power_dbm:g}"
+F4_POLICIES = ("sdqn", "greedy")
+"""F4 trains SDQN per point; the greedy reference (beyond the paper, as in F5) shows what the point allows."""
+F4_DEFAULT_KEYS = {"sdqn": "F1/sdqn", "greedy": "F5/greedy"}
+"""The runs that stand for F4's default point (U, K, V_max, P_max) = (3, 6, 10 m/s, 29 dBm)."""
+
+
+def f4_variant(n_uavs: int, n_users: int, speed_mps: float, power_dbm: float, policy: str = "sdqn") -> str:
+    return f"{policy}_U{n_uavs}K{n_users}_v{speed_mps:g}_p{power_dbm:g}"
+
+
+def f4_key(n_uavs: int, n_users: int, speed_mps: float, power_dbm: float, policy: str = "sdqn") -> str:
+    """The run behind one F4 point: its own ``F4/`` run, or F1's / F5's at the default point."""
+    point = {
+        "n_uavs": n_uavs,
+        "n_users": n_users,
+        "max_user_speed_mps": speed_mps,
+        "max_tx_power_dbm": power_dbm,
+    }
+    if point == DEFAULT_SCENARIO:
+        return F4_DEFAULT_KEYS[policy]
+    return f"F4/{f4_variant(n_uavs, n_users, speed_mps, power_dbm, policy)}"
+
+
+def _f4_spec(n_uavs: int, n_users: int, speed: float, power: float, policy: str) -> RunSpec:
+    point = {"n_uavs": n_uavs, "n_users": n_users, "max_user_speed_mps": speed, "max_tx_power_dbm": power}
+    label = f"U={n_uavs}, K={n_users}, V_max={speed:g} m/s, P_max={power:g} dBm"
+    smoke = speed in F4_SMOKE_SPEEDS_MPS
+    variant = f4_variant(n_uavs, n_users, speed, power, policy)
+    if policy == "greedy":
+        return RunSpec(
+            "F4",
+            variant,
+            f"greedy, {label}",
+            "scripted",
+            "greedy",
+            env_kwargs=point,
+            seeds="one",
+            smoke=smoke,
+        )
+    return RunSpec(
+        "F4", variant, label, "train", "sdqn", env_kwargs=point, seeds="f4", eval_points="final", smoke=smoke
+    )
 
 
 def _f4_specs() -> list[RunSpec]:
-    specs = []
-    for n_uavs, n_users in F4_SCENARIOS:
-        for speed in F4_SPEEDS_MPS:
-            for power in F4_POWERS_DBM:
-                point = {
-                    "n_uavs": n_uavs,
-                    "n_users": n_users,
-                    "max_user_speed_mps": speed,
-                    "max_tx_power_dbm": power,
-                }
-                if point == DEFAULT_SCENARIO:
-                    continue  # = F1/sdqn, trained once
-                specs.append(
-                    RunSpec(
-                        "F4",
-                        f4_variant(n_uavs, n_users, speed, power),
-                        f"U={n_uavs}, K={n_users}, V_max={speed:g} m/s, P_max={power:g} dBm",
-                        "train",
-                        "sdqn",
-                        env_kwargs=point,
-                        seeds="f4",
-                        eval_points="final",
-                        smoke=speed in F4_SMOKE_SPEEDS_MPS,
-                    )
-                )
-    return specs
+    return [
+        _f4_spec(n_uavs, n_users, speed, power, policy)
+        for policy in F4_POLICIES
+        for n_uavs, n_users in F4_SCENARIOS
+        for speed in F4_SPEEDS_MPS
+        for power in F4_POWERS_DBM
+        if f4_key(n_uavs, n_users, speed, power, policy).startswith("F4/")  # the default point is F1's / F5's
+    ]
 
 
 LR_HIGH = {"learning_rate": 0.01}  # the paper's second learning rate (F1)
@@ -206,7 +228,7 @@ FIGURE_RUNS: dict[str, tuple[str, ...]] = {
     "F1": ("F1/sdqn", "F1/sdqn_oma", "F1/sdqn_lr0.01", "F1/sdqn_oma_lr0.01"),
     "F2": ("F1/sdqn",),
     "F3": ("F1/sdqn", "F3/sdqn_norecluster", "F3/mutual"),
-    "F4": ("F1/sdqn", *(s.key for s in RUNS if s.figure == "F4")),
+    "F4": ("F1/sdqn", "F5/greedy", *(s.key for s in RUNS if s.figure == "F4")),
     "F5": (
         "F5/circular",
         "F5/dqn",

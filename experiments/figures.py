@@ -38,13 +38,14 @@ from experiments import stats
 from experiments.campaign import (
     DEFAULT_SCENARIO,
     DONE,
+    F4_POLICIES,
     F4_POWERS_DBM,
     F4_SCENARIOS,
     F4_SPEEDS_MPS,
     FINAL_FRACTION,
     META,
     SPECS,
-    f4_variant,
+    f4_key,
 )
 
 CONVERGENCE_LEVEL = 0.9
@@ -466,26 +467,23 @@ def figure_f3(results: Results, out: Path) -> FigureInfo:
 
 
 # ---------------------------------------------------------------------- F4
-def _f4_key(n_uavs: int, n_users: int, speed: float, power: float) -> str:
-    point = {"n_uavs": n_uavs, "n_users": n_users, "max_user_speed_mps": speed, "max_tx_power_dbm": power}
-    return "F1/sdqn" if point == DEFAULT_SCENARIO else f"F4/{f4_variant(n_uavs, n_users, speed, power)}"
-
-
 F4Point = tuple[int, int, float, float]
 """(U, K, V_max in m/s, P_max in dBm)."""
 
 
-def _f4_power_means(by_seed: Mapping[float, Mapping[int, float]]) -> np.ndarray:
-    """Per seed, the mean over speeds; only seeds that finished at every speed (else the means mix speeds)."""
-    common = set.intersection(*(set(v) for v in by_seed.values())) if by_seed else set()
-    return np.array([np.mean([v[s] for v in by_seed.values()]) for s in sorted(common)], dtype=float)
+def _f4_power_means(by_sample: Mapping[float, Mapping[int, float]]) -> np.ndarray:
+    """Per sample, the mean over speeds; only samples present at every speed (else the means mix speeds)."""
+    common = set.intersection(*(set(v) for v in by_sample.values())) if by_sample else set()
+    return np.array([np.mean([v[s] for v in by_sample.values()]) for s in sorted(common)], dtype=float)
 
 
 def f4_reading(values: Mapping[F4Point, Mapping[int, float]]) -> str:
-    """What F4 shows, in numbers: the change from the slowest to the fastest users per P_max, and the
-    higher vs the lower P_max (per seed, averaged over the speeds), per (U, K); ratios with 95 % CIs.
+    """What one policy's F4 curves show, in numbers: the change from the slowest to the fastest users per
+    P_max, and the higher vs the lower P_max (per sample, averaged over the speeds), per (U, K); ratios of
+    means with 95 % CIs.
 
-    :param values: per point, the final throughput (Mb) of each seed that finished.
+    :param values: per point, the final throughput (Mb) of each sample (a seed, or an evaluation episode
+        for a deterministic reference).
     """
     slow, fast = min(F4_SPEEDS_MPS), max(F4_SPEEDS_MPS)
     low_p, high_p = min(F4_POWERS_DBM), max(F4_POWERS_DBM)
@@ -510,39 +508,70 @@ def f4_reading(values: Mapping[F4Point, Mapping[int, float]]) -> str:
                 terms.append(f"P_max {high_p:g} vs {low_p:g} dBm: {stats.format_ci(change, True)}")
         if terms:
             parts.append(f"(U, K) = ({n_uavs}, {n_users}): " + ", ".join(terms))
-    if not parts:
-        return ""
-    return "Reading (ratios of mean final throughput, with their CIs): " + "; ".join(parts) + "."
+    return "; ".join(parts)
+
+
+def _f4_samples(runs: Sequence[RunData], policy: str) -> dict[int, float]:
+    """SDQN: one final throughput per seed; the deterministic greedy: one per evaluation episode."""
+    if policy == "greedy":
+        return dict(enumerate(eval_episode_values(runs[0]).tolist()))
+    return {r.seed: final_throughput(r) for r in runs}
 
 
 def figure_f4(results: Results, out: Path) -> FigureInfo:
     fig, axes = _figure(ncols=len(F4_SCENARIOS), width=11.0, height=4.6)
     rows, counts = [], {}
-    values: dict[F4Point, dict[int, float]] = {}
+    values: dict[str, dict[F4Point, dict[int, float]]] = {policy: {} for policy in F4_POLICIES}
+    colors = dict(zip(F4_POWERS_DBM, ("tab:blue", "tab:orange"), strict=True))
     for ax, (n_uavs, n_users) in zip(axes, F4_SCENARIOS, strict=True):
-        for power in F4_POWERS_DBM:
+        for policy, power in ((policy, power) for policy in F4_POLICIES for power in F4_POWERS_DBM):
             points = []
             for speed in F4_SPEEDS_MPS:
-                key = _f4_key(n_uavs, n_users, speed, power)
+                key = f4_key(n_uavs, n_users, speed, power, policy)
                 runs = results.get(key)
                 counts[key] = len(runs)
                 if not runs:
                     continue
-                est = stats.mean_ci(per_seed(runs, final_throughput))
-                values[(n_uavs, n_users, speed, power)] = {r.seed: final_throughput(r) for r in runs}
+                samples = _f4_samples(runs, policy)
+                values[policy][(n_uavs, n_users, speed, power)] = samples
+                est = stats.mean_ci(list(samples.values()))
+                over = "evaluation episodes" if policy == "greedy" else "seeds"
                 points.append((speed, est))
-                rows.append([n_uavs, n_users, speed, power, est.n, est.value, est.low, est.high, key])
+                rows.append(
+                    [
+                        n_uavs,
+                        n_users,
+                        speed,
+                        power,
+                        len(runs),
+                        est.value,
+                        est.low,
+                        est.high,
+                        policy,
+                        over,
+                        key,
+                    ]
+                )
             if points:
                 x = [p[0] for p in points]
                 y = np.array([p[1].value for p in points])
-                low = np.array([p[1].low for p in points])
-                high = np.array([p[1].high for p in points])
-                err = np.nan_to_num(np.vstack([y - low, high - y]))
-                ax.errorbar(x, y, yerr=err, marker="o", capsize=3, label=f"P_max = {power:g} dBm")
+                err = np.nan_to_num(
+                    np.vstack([y - [p[1].low for p in points], [p[1].high for p in points] - y])
+                )
+                style = (
+                    {"linestyle": "--", "marker": "s", "alpha": 0.6}
+                    if policy == "greedy"
+                    else {"marker": "o"}
+                )
+                label = f"{'greedy' if policy == 'greedy' else 'SDQN'}, P_max = {power:g} dBm"
+                ax.errorbar(x, y, yerr=err, capsize=3, color=colors[power], label=label, **style)
         ax.set_xticks(F4_SPEEDS_MPS)
         ax.set_xlim(0, max(F4_SPEEDS_MPS) * 1.08)
+        ax.set_yscale("log")  # greedy sits an order of magnitude above SDQN
         title = f"U = {n_uavs}, K = {n_users}"
-        _finish_axes(ax, "maximum user speed V_max (m/s)", "final test throughput (Mb)", title, not rows)
+        _finish_axes(
+            ax, "maximum user speed V_max (m/s)", "final test throughput (Mb, log scale)", title, not rows
+        )
     columns = [
         "n_uavs",
         "n_users",
@@ -552,23 +581,37 @@ def figure_f4(results: Results, out: Path) -> FigureInfo:
         "mean",
         "ci_low",
         "ci_high",
+        "policy",
+        "interval_over",
     ]
     data = pd.DataFrame(rows, columns=[*columns, "variant"])
     budget = budget_text(results.budget())
     _save(fig, out / "F4.png", f"{budget}; error bars: {stats.INTERVAL_METHOD}")
     _write_csv(data, out / "F4.csv")
-    present = [n for n in counts.values() if n]
-    seeds = f"{min(present)}–{max(present)}" if present else "none"
+    sdqn = [n for key, n in counts.items() if n and "greedy" not in key]
+    seeds = f"{min(sdqn)}–{max(sdqn)}" if sdqn else "none"
     missing = sum(1 for n in counts.values() if not n)
+    readings = [
+        f"{name}: {text}"
+        for name, text in (
+            ("SDQN (CIs over seeds)", f4_reading(values["sdqn"])),
+            ("greedy (CIs over the evaluation episodes)", f4_reading(values["greedy"])),
+        )
+        if text
+    ]
+    reading = f" Reading, as ratios of mean final throughput: {'. '.join(readings)}." if readings else ""
     caption = (
-        "**F4.** Final test throughput of SDQN (mean of the evaluation points after 5/6 of training) vs the "
+        "**F4.** Final test throughput of SDQN (mean of the evaluation points after 5/6 of training; solid) "
+        "and of the greedy reference (dashed, beyond the paper, as in F5) vs the "
         f"users' maximum speed V_max, for P_max = {', '.join(f'{p:g}' for p in F4_POWERS_DBM)} dBm, with "
-        "(U, K) = (3, 6) and (4, 10); every point is its own training. R_QoS = 0.15 kb/s for every P_max "
-        '(the paper\'s "selected as per P_max" gives no rule). '
-        f"{budget}. Seeds per point: {seeds} (the (3, 6), 10 m/s, 29 dBm point is F1's SDQN, with its seeds)"
+        "(U, K) = (3, 6) and (4, 10); every SDQN point is its own training; log scale. R_QoS = 0.15 kb/s "
+        'for every P_max (the paper\'s "selected as per P_max" gives no rule). '
+        f"{budget}. SDQN seeds per point: {seeds} (the (3, 6), 10 m/s, 29 dBm point is F1's SDQN, with its "
+        "seeds, and F5's greedy)"
         f"{f'; {missing} of {len(counts)} points have no finished run' if missing else ''}. "
-        f"Error bars: {stats.INTERVAL_METHOD}. {f4_reading(values)}"
-    ).rstrip()
+        f"Error bars: {stats.INTERVAL_METHOD} (greedy, deterministic: over the 20 evaluation episodes)."
+        f"{reading}"
+    )
     return FigureInfo("F4", "F4: throughput vs user speed", caption, "F4.png", "F4.csv", counts)
 
 

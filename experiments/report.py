@@ -15,7 +15,15 @@ from typing import Any
 import numpy as np
 
 from experiments import stats
-from experiments.campaign import CAMPAIGN_LOG, FIGURE_RUNS, ROOT, SPECS
+from experiments.campaign import (
+    CAMPAIGN_LOG,
+    DEFAULT_SCENARIO,
+    F4_SPEEDS_MPS,
+    FIGURE_RUNS,
+    ROOT,
+    SPECS,
+    f4_key,
+)
 from experiments.evaluation import EVAL_SEEDS
 from experiments.figures import (
     CONVERGENCE_LEVEL,
@@ -253,6 +261,37 @@ def _fading_test(results: Results) -> tuple[list[str], str | None]:
     )
 
 
+def _speed_test(results: Results) -> tuple[list[str], str | None]:
+    """F4: SDQN's throughput as a share of greedy's at each user speed (the default U, K, P_max)."""
+    point = (DEFAULT_SCENARIO["n_uavs"], DEFAULT_SCENARIO["n_users"])
+    power = DEFAULT_SCENARIO["max_tx_power_dbm"]
+    shares = {}
+    for speed in F4_SPEEDS_MPS:
+        sdqn, greedy = (results.get(f4_key(*point, speed, power, policy)) for policy in ("sdqn", "greedy"))
+        if sdqn and greedy:
+            reference = reference_estimate(greedy)[0].value  # deterministic: a constant
+            share = stats.ratio_ci(per_seed(sdqn, final_throughput), [reference, reference])
+            shares[speed] = stats.Estimate(share.value + 1, share.low + 1, share.high + 1, share.n)
+    if len(shares) < 2:
+        return [], None
+    text = ", ".join(
+        f"{stats.format_ci(e, percent=True).replace('+', '')} at {v:g} m/s" for v, e in shares.items()
+    )
+    lines = [
+        f"SDQN's final throughput as a share of greedy's, by the users' maximum speed (F4, (U, K) = {point}, "
+        f"P_max = {power:g} dBm; CI over SDQN's seeds): {text}.",
+        "",
+    ]
+    slow, fast = shares[min(shares)], shares[max(shares)]
+    if slow.has_ci and fast.has_ci and slow.low > fast.high:
+        return lines, (
+            f"its share of greedy's throughput falls as the users speed up ({slow.value:.0%} at "
+            f"{min(shares):g} m/s, {fast.value:.0%} at {max(shares):g} m/s, F4), so it fails most where "
+            "following the users matters most"
+        )
+    return lines, None
+
+
 def _geometry_test(results: Results) -> tuple[list[str], str | None]:
     """D1: SDQN with the users' offsets added to its state, against SDQN; (lines, finding or None)."""
     plain, located = results.get(SDQN), results.get(GEOMETRY)
@@ -352,6 +391,7 @@ def _losses_section(results: Results, docs_dir: Path | None = None) -> list[str]
         lines += _ablation_lines(docs_dir)
     findings = []
     for part in (
+        _speed_test(results),
         _geometry_test(results),
         _snr_lines(docs_dir) if docs_dir else ([], None),
         _fading_test(results),

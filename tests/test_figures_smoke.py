@@ -258,6 +258,9 @@ def test_run_table_covers_every_figure() -> None:
     for r in paper:
         seeds[r.spec.key] += 1
     assert seeds["F1/sdqn"] == 5 and seeds["F5/greedy"] == 1 and seeds["F4/sdqn_U4K10_v20_p23"] == 3
+    assert (
+        seeds["F4/greedy_U4K10_v20_p23"] == 1 and "F4/greedy_U3K6_v10_p29" not in seeds
+    )  # F5/greedy's point
     smoke_keys = {r.spec.key for r in campaign.select_runs(None, SMOKE, 2, 2)}
     assert all(any(k in smoke_keys for k in runs) for runs in campaign.FIGURE_RUNS.values())
 
@@ -350,3 +353,26 @@ def test_f4_reading_hand_values() -> None:
     assert "P_max 29 vs 23 dBm: +71.4 % [+71.4, +71.4]" in text
     assert "(4, 10)" not in text  # no runs there
     assert f4_reading({}) == ""
+
+
+def test_speed_test_reads_sdqn_as_a_share_of_greedy(tmp_path: Path) -> None:
+    from experiments.campaign import f4_key
+    from experiments.report import _speed_test
+
+    def greedy(name: str, value: float) -> list[RunData]:
+        folder = tmp_path / name
+        folder.mkdir()
+        row = {"episode": [300.0], "mean_throughput_mb": [value], **{f"seed{s}": [value] for s in range(20)}}
+        pd.DataFrame(row).to_csv(folder / "eval_curve.csv", index=False)
+        return [RunData(0, {"budget": {"episodes": 300}}, folder)]
+
+    runs = {
+        f4_key(3, 6, 2.0, 29.0): _fake_runs(tmp_path / "slow", "sdqn", [[5.0] * 31, [5.2] * 31]),
+        f4_key(3, 6, 2.0, 29.0, "greedy"): greedy("g_slow", 20.0),
+        f4_key(3, 6, 20.0, 29.0): _fake_runs(tmp_path / "fast", "sdqn", [[1.0] * 31, [1.2] * 31]),
+        f4_key(3, 6, 20.0, 29.0, "greedy"): greedy("g_fast", 10.0),
+    }
+    lines, finding = _speed_test(Results(tmp_path, runs))
+    assert "25.5 %" in lines[0] and "11.0 %" in lines[0]  # 5.1 / 20 and 1.1 / 10
+    assert finding is not None and "26% at 2 m/s, 11% at 20 m/s" in finding
+    assert _speed_test(Results(tmp_path, {})) == ([], None)
