@@ -518,11 +518,26 @@ def _f4_samples(runs: Sequence[RunData], policy: str) -> dict[int, float]:
     return {r.seed: final_throughput(r) for r in runs}
 
 
+def _plot_f4_curve(
+    ax: Any, points: Sequence[tuple[float, stats.Estimate]], policy: str, power: float
+) -> None:
+    """One policy at one P_max: SDQN solid circles, greedy dashed squares, one colour per P_max."""
+    if not points:
+        return
+    x = [speed for speed, _ in points]
+    y = np.array([e.value for _, e in points])
+    err = np.nan_to_num(np.vstack([y - [e.low for _, e in points], [e.high for _, e in points] - y]))
+    greedy = policy == "greedy"
+    style = {"linestyle": "--", "marker": "s", "alpha": 0.6} if greedy else {"marker": "o"}
+    color = {min(F4_POWERS_DBM): "tab:blue", max(F4_POWERS_DBM): "tab:orange"}[power]
+    label = f"{'greedy' if greedy else 'SDQN'}, P_max = {power:g} dBm"
+    ax.errorbar(x, y, yerr=err, capsize=3, color=color, label=label, **style)
+
+
 def figure_f4(results: Results, out: Path) -> FigureInfo:
     fig, axes = _figure(ncols=len(F4_SCENARIOS), width=11.0, height=4.6)
     rows, counts = [], {}
     values: dict[str, dict[F4Point, dict[int, float]]] = {policy: {} for policy in F4_POLICIES}
-    colors = dict(zip(F4_POWERS_DBM, ("tab:blue", "tab:orange"), strict=True))
     for ax, (n_uavs, n_users) in zip(axes, F4_SCENARIOS, strict=True):
         for policy, power in ((policy, power) for policy in F4_POLICIES for power in F4_POWERS_DBM):
             points = []
@@ -552,19 +567,7 @@ def figure_f4(results: Results, out: Path) -> FigureInfo:
                         key,
                     ]
                 )
-            if points:
-                x = [p[0] for p in points]
-                y = np.array([p[1].value for p in points])
-                err = np.nan_to_num(
-                    np.vstack([y - [p[1].low for p in points], [p[1].high for p in points] - y])
-                )
-                style = (
-                    {"linestyle": "--", "marker": "s", "alpha": 0.6}
-                    if policy == "greedy"
-                    else {"marker": "o"}
-                )
-                label = f"{'greedy' if policy == 'greedy' else 'SDQN'}, P_max = {power:g} dBm"
-                ax.errorbar(x, y, yerr=err, capsize=3, color=colors[power], label=label, **style)
+            _plot_f4_curve(ax, points, policy, power)
         ax.set_xticks(F4_SPEEDS_MPS)
         ax.set_xlim(0, max(F4_SPEEDS_MPS) * 1.08)
         ax.set_yscale("log")  # greedy sits an order of magnitude above SDQN
