@@ -120,21 +120,25 @@ def f4_variant(n_uavs: int, n_users: int, speed_mps: float, power_dbm: float, po
     return f"{policy}_U{n_uavs}K{n_users}_v{speed_mps:g}_p{power_dbm:g}"
 
 
-def f4_key(n_uavs: int, n_users: int, speed_mps: float, power_dbm: float, policy: str = "sdqn") -> str:
-    """The run behind one F4 point: its own ``F4/`` run, or F1's / F5's at the default point."""
-    point = {
+def f4_point(n_uavs: int, n_users: int, speed_mps: float, power_dbm: float) -> dict[str, Any]:
+    """One F4 point as config overrides (U, K, V_max in m/s, P_max in dBm)."""
+    return {
         "n_uavs": n_uavs,
         "n_users": n_users,
         "max_user_speed_mps": speed_mps,
         "max_tx_power_dbm": power_dbm,
     }
-    if point == DEFAULT_SCENARIO:
+
+
+def f4_key(n_uavs: int, n_users: int, speed_mps: float, power_dbm: float, policy: str = "sdqn") -> str:
+    """The run behind one F4 point: its own ``F4/`` run, or F1's / F5's at the default point."""
+    if f4_point(n_uavs, n_users, speed_mps, power_dbm) == DEFAULT_SCENARIO:
         return F4_DEFAULT_KEYS[policy]
     return f"F4/{f4_variant(n_uavs, n_users, speed_mps, power_dbm, policy)}"
 
 
 def _f4_spec(n_uavs: int, n_users: int, speed: float, power: float, policy: str) -> RunSpec:
-    point = {"n_uavs": n_uavs, "n_users": n_users, "max_user_speed_mps": speed, "max_tx_power_dbm": power}
+    point = f4_point(n_uavs, n_users, speed, power)
     label = f"U={n_uavs}, K={n_users}, V_max={speed:g} m/s, P_max={power:g} dBm"
     smoke = speed in F4_SMOKE_SPEEDS_MPS
     variant = f4_variant(n_uavs, n_users, speed, power, policy)

@@ -47,6 +47,7 @@ from experiments.campaign import (
     SPECS,
     f4_key,
 )
+from experiments.check import COLUMNS
 
 CONVERGENCE_LEVEL = 0.9
 CONVERGENCE_WINDOW = 3
@@ -575,23 +576,11 @@ def figure_f4(results: Results, out: Path) -> FigureInfo:
         _finish_axes(
             ax, "maximum user speed V_max (m/s)", "final test throughput (Mb, log scale)", title, not rows
         )
-    columns = [
-        "n_uavs",
-        "n_users",
-        "max_user_speed_mps",
-        "max_tx_power_dbm",
-        "n_seeds",
-        "mean",
-        "ci_low",
-        "ci_high",
-        "policy",
-        "interval_over",
-    ]
-    data = pd.DataFrame(rows, columns=[*columns, "variant"])
+    data = pd.DataFrame(rows, columns=[*COLUMNS["F4"], "variant"])
     budget = budget_text(results.budget())
     _save(fig, out / "F4.png", f"{budget}; error bars: {stats.INTERVAL_METHOD}")
     _write_csv(data, out / "F4.csv")
-    sdqn = [n for key, n in counts.items() if n and "greedy" not in key]
+    sdqn = [len(samples) for samples in values["sdqn"].values()]
     seeds = f"{min(sdqn)}–{max(sdqn)}" if sdqn else "none"
     missing = sum(1 for n in counts.values() if not n)
     readings = [

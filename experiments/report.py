@@ -270,8 +270,7 @@ def _speed_test(results: Results) -> tuple[list[str], str | None]:
         sdqn, greedy = (results.get(f4_key(*point, speed, power, policy)) for policy in ("sdqn", "greedy"))
         if sdqn and greedy:
             reference = reference_estimate(greedy)[0].value  # deterministic: a constant
-            share = stats.ratio_ci(per_seed(sdqn, final_throughput), [reference, reference])
-            shares[speed] = stats.Estimate(share.value + 1, share.low + 1, share.high + 1, share.n)
+            shares[speed] = stats.mean_ci(per_seed(sdqn, final_throughput) / reference)
     if len(shares) < 2:
         return [], None
     text = ", ".join(
