@@ -452,8 +452,13 @@ def make_spec_json(run: Run, budget: Budget, results: Path) -> dict[str, Any]:
     }
     if spec.kind == "train":
         data["train_argv"] = train_argv(run, budget, folder / "logs")
-        data["train_command"] = "python -m sb3_sdqn.train " + " ".join(_quote(a) for a in data["train_argv"])
+        data["train_command"] = train_command(data["train_argv"])
     return data
+
+
+def train_command(argv: Sequence[str]) -> str:
+    """The shell line that runs ``python -m sb3_sdqn.train`` with ``argv``."""
+    return "python -m sb3_sdqn.train " + " ".join(_quote(a) for a in argv)
 
 
 def _quote(arg: str) -> str:

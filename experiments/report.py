@@ -23,6 +23,7 @@ from experiments.campaign import (
     ROOT,
     SPECS,
     f4_key,
+    train_command,
 )
 from experiments.evaluation import EVAL_SEEDS
 from experiments.figures import (
@@ -68,10 +69,15 @@ def campaign_command(
 
 # ---------------------------------------------------------------------- campaign bookkeeping
 def _campaign_log(results: Results) -> list[dict[str, Any]]:
+    """The campaign invocations that ran at least one run.
+
+    One that found every run finished (``make figures`` on a clone) did none of the campaign's work.
+    """
     path = results.root / CAMPAIGN_LOG
     if not path.is_file():
         return []
-    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    entries = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    return [e for e in entries if e["done"] + e["failed"] > 0]
 
 
 def _busy_seconds(log: Sequence[Mapping[str, Any]]) -> float:
@@ -508,9 +514,19 @@ def _commands(
         runs = results.get(key)
         if not runs or "train_command" not in runs[0].meta:
             continue
-        command = runs[0].meta["train_command"].replace(str(ROOT) + "/", "")
-        lines += [f"# {key}, seed {runs[0].seed} (other seeds: --seed k):", command]
+        lines += [f"# {key}, seed {runs[0].seed} (other seeds: --seed k):", _train_command(runs[0])]
     return [*lines, "```", ""]
+
+
+def _train_command(run: RunData) -> str:
+    """A run's training command, logging where the run lies now, relative to the repository if inside it.
+
+    The stored command names the folder of the machine that ran it, which a clone elsewhere lacks.
+    """
+    argv = list(run.meta["train_argv"])
+    logs = (run.folder / "logs").resolve()
+    argv[argv.index("-f") + 1] = str(logs.relative_to(ROOT) if logs.is_relative_to(ROOT) else logs)
+    return train_command(argv)
 
 
 def _figure_section(

@@ -319,6 +319,29 @@ def test_campaign_wall_time_counts_overlapping_invocations_once() -> None:
     assert _busy_seconds([]) == 0
 
 
+def test_campaign_log_leaves_out_invocations_that_ran_nothing(tmp_path: Path) -> None:
+    from experiments.report import _campaign_log
+
+    entries = [
+        {"started": 0, "finished": 9, "done": 2, "failed": 0},
+        {"started": 10, "finished": 10.01, "done": 0, "failed": 0},  # every run already finished
+        {"started": 20, "finished": 21, "done": 0, "failed": 1},
+    ]
+    (tmp_path / campaign.CAMPAIGN_LOG).write_text("".join(json.dumps(e) + "\n" for e in entries))
+    assert [e["started"] for e in _campaign_log(Results(tmp_path))] == [0, 20]
+
+
+def test_report_names_a_runs_log_folder_where_the_run_lies_now(tmp_path: Path) -> None:
+    from experiments.report import _train_command
+
+    argv = ["--algo", "sdqn", "-f", "/elsewhere/results/F1/sdqn/seed0/logs", "--seed", "0"]
+    moved = RunData(0, {"train_argv": argv}, campaign.ROOT / "results" / "F1" / "sdqn" / "seed0")
+    expected = "python -m sb3_sdqn.train --algo sdqn -f results/F1/sdqn/seed0/logs --seed 0"
+    assert _train_command(moved) == expected
+    outside = RunData(0, {"train_argv": argv}, tmp_path / "seed0")
+    assert f"-f {tmp_path.resolve() / 'seed0' / 'logs'} " in _train_command(outside)
+
+
 def test_a_deterministic_reference_meets_the_seed_requirement_with_one_run(tmp_path: Path) -> None:
     from experiments.campaign import FIGURE_RUNS, SPECS
     from experiments.report import _budget_section
