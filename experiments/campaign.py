@@ -165,7 +165,7 @@ def _f4_specs() -> list[RunSpec]:
         for n_uavs, n_users in F4_SCENARIOS
         for speed in F4_SPEEDS_MPS
         for power in F4_POWERS_DBM
-        if f4_key(n_uavs, n_users, speed, power, policy).startswith("F4/")  # the default point is F1's / F5's
+        if f4_point(n_uavs, n_users, speed, power) != DEFAULT_SCENARIO  # F1's / F5's runs stand there
     ]
 
 

@@ -182,6 +182,25 @@ def eval_episode_values(run: RunData) -> np.ndarray:
     return curve.filter(like="seed").iloc[-1].to_numpy(dtype=float)
 
 
+def seed_samples(runs: Sequence[RunData]) -> tuple[dict[int, float], str]:
+    """Final throughput (Mb) by seed, and what the samples are."""
+    return {r.seed: final_throughput(r) for r in runs}, "seeds"
+
+
+def reference_samples(runs: Sequence[RunData]) -> tuple[dict[int, float], str]:
+    """A scripted policy's final throughputs (Mb): by seed if it has several, else by evaluation episode
+    (one run of a deterministic policy)."""
+    if len(runs) >= 2:
+        return seed_samples(runs)
+    return dict(enumerate(eval_episode_values(runs[0]).tolist())), "evaluation episodes"
+
+
+def reference_estimate(runs: Sequence[RunData]) -> tuple[stats.Estimate, str]:
+    """A scripted policy's throughput: CI over seeds if it has several, else over the evaluation episodes."""
+    samples, over = reference_samples(runs)
+    return stats.mean_ci(list(samples.values())), over
+
+
 # ---------------------------------------------------------------------- plotting helpers
 @dataclass
 class FigureInfo:
@@ -512,13 +531,6 @@ def f4_reading(values: Mapping[F4Point, Mapping[int, float]]) -> str:
     return "; ".join(parts)
 
 
-def _f4_samples(runs: Sequence[RunData], policy: str) -> dict[int, float]:
-    """SDQN: one final throughput per seed; the deterministic greedy: one per evaluation episode."""
-    if policy == "greedy":
-        return dict(enumerate(eval_episode_values(runs[0]).tolist()))
-    return {r.seed: final_throughput(r) for r in runs}
-
-
 def _plot_f4_curve(
     ax: Any, points: Sequence[tuple[float, stats.Estimate]], policy: str, power: float
 ) -> None:
@@ -548,10 +560,9 @@ def figure_f4(results: Results, out: Path) -> FigureInfo:
                 counts[key] = len(runs)
                 if not runs:
                     continue
-                samples = _f4_samples(runs, policy)
+                samples, over = reference_samples(runs) if policy == "greedy" else seed_samples(runs)
                 values[policy][(n_uavs, n_users, speed, power)] = samples
                 est = stats.mean_ci(list(samples.values()))
-                over = "evaluation episodes" if policy == "greedy" else "seeds"
                 points.append((speed, est))
                 rows.append(
                     [
@@ -610,13 +621,6 @@ def figure_f4(results: Results, out: Path) -> FigureInfo:
 # ---------------------------------------------------------------------- F5
 F5_LEARNED = ("F5/dqn", "F5/sdqn2d", "F3/mutual", "F5/sdqn_nomask", "F1/sdqn", "F5/maskppo")
 F5_REFERENCES = ("F5/circular", "F5/greedy", "F5/random")
-
-
-def reference_estimate(runs: Sequence[RunData]) -> tuple[stats.Estimate, str]:
-    """A scripted policy's throughput: CI over seeds if it has several, else over the evaluation episodes."""
-    if len(runs) >= 2:
-        return stats.mean_ci(per_seed(runs, final_throughput)), "seeds"
-    return stats.mean_ci(eval_episode_values(runs[0])), "evaluation episodes"
 
 
 def figure_f5(results: Results, out: Path) -> FigureInfo:
