@@ -64,7 +64,7 @@ F2_FRACTIONS = (1 / 3, 5 / 6)
 """F2's checkpoints: episodes 100 and 250 of 300 (paper §V), scaled to the budget."""
 DIAGNOSTIC_SEEDS = 3
 """Seeds of a D1 diagnostic run: enough for a CI; they explain a result, they are not a claim."""
-DQN_FAMILY = ("sdqn", "mutual", "sdqn2d", "sdqn_nomask", "sdqn_oma", "sdqn_norecluster", "dqn")
+DQN_FAMILY = ("sdqn", "mutual", "sdqn2d", "sdqn_nomask", "sdqn_oma", "sdqn_norecluster", "dqn", "sdqn_plus")
 
 
 # ---------------------------------------------------------------------- the run table
@@ -173,6 +173,99 @@ LR_HIGH = {"learning_rate": 0.01}  # the paper's second learning rate (F1)
 PAPER_CHANNEL = {"channel": "paper"}  # DESIGN §4: the sensitivity row
 USER_OFFSETS = {"observe_user_offsets": True}  # eq. 22 plus where the acting UAV's users are
 NO_FADING = {"fading": False}  # the mean channel: one turn's reward without Rayleigh noise
+ONE_MAP = {"map_seed": 7}  # one street map and debris for every env (destinations still redrawn)
+BANDIT = {"gamma": 0.0}  # the one-step problem: greedy's own objective
+LADDER: dict[str, tuple[str, dict[str, Any], dict[str, Any]]] = {
+    # rung: (what it adds, hyperparameter overrides, env overrides), easiest first (docs/MODEL.md §14)
+    "L0": ("γ = 0, no fading, one map", BANDIT, {**NO_FADING, **ONE_MAP}),
+    "L1": ("+ fading", BANDIT, ONE_MAP),
+    "L2": ("+ γ > 0", {}, ONE_MAP),
+    "L3": ("+ unseen maps (the default scenario)", {}, {}),
+}
+"""The learning ladder of SDQN+: each rung adds one difficulty to the one below."""
+SDQN_PLUS_ABLATIONS: dict[str, tuple[str, dict[str, Any], dict[str, Any]]] = {
+    # variant: (ingredient removed, hyperparameter overrides, env overrides)
+    "no_own_turn": ("own-turn bootstrapping", {"bootstrap": "next_turn"}, {}),
+    "no_branching": (
+        "action branching",
+        {
+            "policy_kwargs": {
+                "net_arch": [128, 128],
+                "action_blocks": [[7, 1], [7, 3], [7, 9], [7, 9], [7, 9]],
+                "dueling": True,
+            }
+        },
+        {},
+    ),
+    "no_dueling": (
+        "dueling head",
+        {
+            "policy_kwargs": {
+                "net_arch": [128, 128],
+                "action_blocks": [[7, 1], [7, 3], [7, 9], [7, 9], [7, 9]],
+                "branching": True,
+            }
+        },
+        {},
+    ),
+    "no_user_offsets": ("users' offsets in the state", {}, {"observe_user_offsets": False}),
+}
+"""One ingredient of SDQN+ removed at a time (the ablation table of docs/RESULTS.md)."""
+
+
+def _ladder_specs() -> list[RunSpec]:
+    specs = []
+    for rung, (adds, params, env_kwargs) in LADDER.items():
+        specs.append(
+            RunSpec(
+                "L",
+                f"sdqn_plus_{rung}",
+                f"SDQN+, {rung}: {adds}",
+                "train",
+                "sdqn_plus",
+                params=params,
+                env_kwargs=env_kwargs,
+                seeds="diagnostic",
+                smoke=False,
+            )
+        )
+    for name, env_kwargs in (
+        ("greedy_one_map_no_fading", {**NO_FADING, **ONE_MAP}),
+        ("greedy_one_map", ONE_MAP),
+    ):
+        specs.append(
+            RunSpec(
+                "L",
+                name,
+                name.replace("_", " "),
+                "scripted",
+                "greedy",
+                env_kwargs=env_kwargs,
+                seeds="one",
+                smoke=False,
+            )
+        )
+    return specs
+
+
+def _f7_specs() -> list[RunSpec]:
+    specs = [RunSpec("F7", "sdqn_plus", "SDQN+", "train", "sdqn_plus")]
+    for name, (removed, params, env_kwargs) in SDQN_PLUS_ABLATIONS.items():
+        specs.append(
+            RunSpec(
+                "F7",
+                f"sdqn_plus_{name}",
+                f"SDQN+ without {removed}",
+                "train",
+                "sdqn_plus",
+                params=params,
+                env_kwargs=env_kwargs,
+                smoke=False,
+            )
+        )
+    return specs
+
+
 RUNS: tuple[RunSpec, ...] = (
     RunSpec("F1", "sdqn", "SDQN-3D (NOMA, lr 1e-3)", "train", "sdqn", record_f2=True),
     RunSpec("F1", "sdqn_oma", "OMA, lr 1e-3", "train", "sdqn_oma"),
@@ -225,6 +318,9 @@ RUNS: tuple[RunSpec, ...] = (
     RunSpec(
         "D1", "greedy_no_fading", "greedy, no fading", "scripted", "greedy", env_kwargs=NO_FADING, seeds="one"
     ),
+    # Beyond the paper: SDQN+, its ladder and its ablations (docs/RESULTS.md, "What makes SDQN learn").
+    *_ladder_specs(),
+    *_f7_specs(),
 )
 SPECS: dict[str, RunSpec] = {spec.key: spec for spec in RUNS}
 
@@ -246,6 +342,15 @@ FIGURE_RUNS: dict[str, tuple[str, ...]] = {
     ),
     "F6": ("F6/outage",),
     "D1": ("F1/sdqn", "D1/sdqn_user_offsets", "D1/sdqn_no_fading", "D1/greedy_no_fading", "D1/sdqn_bandit"),
+    "L": (*(s.key for s in RUNS if s.figure == "L"), "F5/greedy"),
+    "F7": (
+        *(s.key for s in RUNS if s.figure == "F7"),
+        "F1/sdqn",
+        "F5/maskppo",
+        "F5/greedy",
+        "F5/circular",
+        "F5/random",
+    ),
     "T1": (
         "F1/sdqn",
         "F1/sdqn_oma",
@@ -277,6 +382,9 @@ class Budget:
     :param outage_draws: F6 Monte-Carlo draws (geometries).
     :param outage_fading: fading realizations per draw (F6).
     :param smoke_only: restrict the campaign to the runs marked ``smoke``.
+    :param eval_set: the episodes every checkpoint plays: ``"evaluation"`` (the reported results,
+        DESIGN §12) or ``"validation"`` (choosing ingredients and hyperparameters: never the
+        evaluation episodes), :data:`experiments.evaluation.EVAL_SETS`.
     """
 
     name: str
@@ -288,6 +396,7 @@ class Budget:
     outage_draws: int = 1000
     outage_fading: int = 1000
     smoke_only: bool = False
+    eval_set: str = "evaluation"
 
     def as_dict(self) -> dict[str, Any]:
         return json.loads(json.dumps(dataclasses.asdict(self)))
@@ -311,8 +420,23 @@ SMOKE = Budget(
 )
 
 
-def budget_for(name: str | None, episodes: int | None) -> Budget:
-    """``--budget paper|smoke``, or ``--episodes N``: the paper's settings, N episodes, ~30 evaluations."""
+def budget_for(name: str | None, episodes: int | None, eval_set: str = "evaluation") -> Budget:
+    """``--budget paper|smoke``, or ``--episodes N``: the paper's settings, N episodes, ~30 evaluations.
+
+    ``eval_set="validation"``: the same budget evaluated on the validation episodes (for choosing
+    ingredients), named ``<budget>-validation`` so its results never mix with the reported ones.
+    """
+    from experiments.evaluation import EVAL_SETS
+
+    if eval_set not in EVAL_SETS:
+        raise ValueError(f"eval_set={eval_set!r} is invalid: expected one of {sorted(EVAL_SETS)}")
+    budget = _named_budget(name, episodes)
+    if eval_set == "evaluation":
+        return budget
+    return dataclasses.replace(budget, name=f"{budget.name}-{eval_set}", eval_set=eval_set)
+
+
+def _named_budget(name: str | None, episodes: int | None) -> Budget:
     if episodes is not None:
         if episodes < 1:
             raise ValueError(f"episodes={episodes!r} is invalid: expected an integer ≥ 1")
@@ -597,16 +721,21 @@ def _select_eval_points(
     return available, f2
 
 
-def _eval_header(n: int) -> list[str]:
-    from experiments.evaluation import EVAL_SEEDS
+def _eval_seeds(budget: Mapping[str, Any]) -> tuple[int, ...]:
+    """The episode seeds of a budget (``spec.json``'s ``budget``): its ``eval_set``."""
+    from experiments.evaluation import EVAL_SETS
 
-    return [f"seed{s}" for s in EVAL_SEEDS[:n]]
+    return EVAL_SETS[budget.get("eval_set", "evaluation")]
 
 
-def _write_trace(folder: Path, result: Any, step_s: float) -> None:
+def _eval_header(n: int, seeds: Sequence[int]) -> list[str]:
+    return [f"seed{s}" for s in seeds[:n]]
+
+
+def _write_trace(folder: Path, result: Any, step_s: float, seeds: Sequence[int]) -> None:
     n_episodes, n_steps = result.sum_rate_kbps.shape
     rows = [[round(t * step_s, 6), *result.sum_rate_kbps[:, t]] for t in range(n_steps)]
-    _write_csv(folder / "trace.csv", ["t_s", *_eval_header(n_episodes)], rows)
+    _write_csv(folder / "trace.csv", ["t_s", *_eval_header(n_episodes, seeds)], rows)
 
 
 def _write_trajectory(folder: Path, episode: float, result: Any) -> None:
@@ -625,19 +754,20 @@ def _evaluate_trained(folder: Path, spec: dict[str, Any]) -> dict[str, Any]:
     chosen, f2_episodes = _select_eval_points(points, budget["episodes"], spec["eval_points"])
     f2_episodes = f2_episodes if spec["record_f2"] else []
     n_episodes, step_s = budget["n_eval_episodes"], ScenarioConfig.from_mapping(spec["env_kwargs"]).step_s
+    seeds = _eval_seeds(budget)
     rows = []
     for episode in sorted(set(chosen) | set(f2_episodes)):
         record = episode in f2_episodes
         model = load_model(points[episode], spec["algo"])
-        result = evaluate(model, spec["env_kwargs"], n_episodes, record_trajectory=record)
+        result = evaluate(model, spec["env_kwargs"], n_episodes, record_trajectory=record, seeds=seeds)
         if record:
             _write_trajectory(folder, episode, result)
         if episode in chosen:
             rows.append([episode, float(result.throughput_mb.mean()), *result.throughput_mb])
             print(f"  episode {episode:g}: {result.throughput_mb.mean():.3f} Mb", flush=True)
         if episode == chosen[-1]:
-            _write_trace(folder, result, step_s)
-    header = ["episode", "mean_throughput_mb", *_eval_header(n_episodes)]
+            _write_trace(folder, result, step_s, seeds)
+    header = ["episode", "mean_throughput_mb", *_eval_header(n_episodes, seeds)]
     _write_csv(folder / "eval_curve.csv", header, rows)
     return {
         "checkpoints": len(points),
@@ -658,13 +788,13 @@ def _evaluate_scripted(folder: Path, spec: dict[str, Any]) -> dict[str, Any]:
     from envs.uav_noma.config import ScenarioConfig
     from experiments.evaluation import evaluate
 
-    n_episodes = spec["budget"]["n_eval_episodes"]
-    result = evaluate(spec["algo"], spec["env_kwargs"], n_episodes, scripted_seed=spec["seed"])
-    header = ["episode", "mean_throughput_mb", *_eval_header(n_episodes)]
+    n_episodes, seeds = spec["budget"]["n_eval_episodes"], _eval_seeds(spec["budget"])
+    result = evaluate(spec["algo"], spec["env_kwargs"], n_episodes, scripted_seed=spec["seed"], seeds=seeds)
+    header = ["episode", "mean_throughput_mb", *_eval_header(n_episodes, seeds)]
     _write_csv(
         folder / "eval_curve.csv", header, [[0, float(result.throughput_mb.mean()), *result.throughput_mb]]
     )
-    _write_trace(folder, result, ScenarioConfig.from_mapping(spec["env_kwargs"]).step_s)
+    _write_trace(folder, result, ScenarioConfig.from_mapping(spec["env_kwargs"]).step_s, seeds)
     return {}
 
 
@@ -953,6 +1083,12 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         "--budget", choices=("paper", "smoke"), default=None, help="paper: 300 episodes (default)"
     )
     parser.add_argument("--episodes", type=int, default=None, help="paper settings with N training episodes")
+    parser.add_argument(
+        "--eval-set",
+        choices=("evaluation", "validation"),
+        default="evaluation",
+        help="episodes to evaluate on: the reported evaluation episodes, or validation ones for tuning",
+    )
     parser.add_argument("--seeds", type=int, default=5, help="training seeds per variant (F4: --f4-seeds)")
     parser.add_argument("--f4-seeds", type=int, default=3)
     parser.add_argument("-j", "--jobs", type=int, default=2, help="runs at once (one core each)")
@@ -987,7 +1123,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 1
         return 0
     signal.signal(signal.SIGTERM, _interrupt)  # a scheduler's kill cleans up like Ctrl-C
-    budget = budget_for(args.budget, args.episodes)
+    budget = budget_for(args.budget, args.episodes, args.eval_set)
     figures = None if args.only is None else [f.strip() for f in args.only.split(",") if f.strip()]
     variants = None if args.variants is None else [v.strip() for v in args.variants.split(",") if v.strip()]
     runs = select_runs(figures, budget, args.seeds, args.f4_seeds, variants)

@@ -29,6 +29,11 @@ from envs.uav_noma.policies import SCRIPTED_POLICIES
 ENV_ID = "UAVNoma-v0"
 EVAL_SEEDS: tuple[int, ...] = tuple(range(10_000, 10_020))
 """The fixed evaluation episodes (DESIGN §12): 20 seeds, disjoint from training seeds 0..9 999."""
+VALIDATION_SEEDS: tuple[int, ...] = tuple(range(20_000, 20_020))
+"""Validation episodes for choosing hyperparameters and ingredients, disjoint from the evaluation
+episodes the results report (tuning never sees :data:`EVAL_SEEDS`)."""
+EVAL_SETS: dict[str, tuple[int, ...]] = {"evaluation": EVAL_SEEDS, "validation": VALIDATION_SEEDS}
+"""Episode sets by name (a campaign budget's ``eval_set``)."""
 
 
 @dataclass(frozen=True)
@@ -46,10 +51,12 @@ class EvalResult:
     trajectory: list[tuple[float, str, int, float, float, float, int]] | None = None
 
 
-def make_eval_envs(env_kwargs: Mapping[str, Any], n_episodes: int) -> list[gym.Env]:
+def make_eval_envs(
+    env_kwargs: Mapping[str, Any], n_episodes: int, seeds: Sequence[int] = EVAL_SEEDS
+) -> list[gym.Env]:
     """One ``UAVNoma-v0`` per evaluation seed, built with the run's training ``env_kwargs``."""
-    if not 1 <= n_episodes <= len(EVAL_SEEDS):
-        raise ValueError(f"n_episodes={n_episodes!r} is invalid: expected 1..{len(EVAL_SEEDS)}")
+    if not 1 <= n_episodes <= len(seeds):
+        raise ValueError(f"n_episodes={n_episodes!r} is invalid: expected 1..{len(seeds)}")
     return [gym.make(ENV_ID, **dict(env_kwargs)) for _ in range(n_episodes)]
 
 
@@ -73,6 +80,7 @@ def evaluate(
     n_episodes: int = len(EVAL_SEEDS),
     record_trajectory: bool = False,
     scripted_seed: int = 0,
+    seeds: Sequence[int] = EVAL_SEEDS,
 ) -> EvalResult:
     """Play the first ``n_episodes`` evaluation episodes, each in a fresh env, deterministic actions.
 
@@ -82,21 +90,25 @@ def evaluate(
     :param env_kwargs: the run's training ``env_kwargs``.
     :param record_trajectory: also record the positions of the first episode (F2).
     :param scripted_seed: the scripted policy's own generator seed (``random`` only uses it).
+    :param seeds: the episode set: :data:`EVAL_SEEDS` (reported results) or :data:`VALIDATION_SEEDS`
+        (tuning); the first ``n_episodes`` are played.
     """
-    eval_envs = make_eval_envs(env_kwargs, n_episodes)
+    eval_envs = make_eval_envs(env_kwargs, n_episodes, seeds)
     if isinstance(policy, str):
         policy = scripted_policy(policy, eval_envs, seed=scripted_seed)
     elif not hasattr(policy, "predict"):  # a factory of a policy that reads the envs (experiments.ablation)
         policy = policy(eval_envs)
     try:
-        return _play(policy, eval_envs, record_trajectory)
+        return _play(policy, eval_envs, record_trajectory, seeds)
     finally:
         for env in eval_envs:
             env.close()
 
 
-def _play(policy: Any, eval_envs: Sequence[gym.Env], record_trajectory: bool) -> EvalResult:
-    observations = [env.reset(seed=EVAL_SEEDS[i])[0] for i, env in enumerate(eval_envs)]
+def _play(
+    policy: Any, eval_envs: Sequence[gym.Env], record_trajectory: bool, seeds: Sequence[int]
+) -> EvalResult:
+    observations = [env.reset(seed=seeds[i])[0] for i, env in enumerate(eval_envs)]
     sims = [env.unwrapped.sim for env in eval_envs]
     cfg = sims[0].cfg
     n_uavs, n_steps = cfg.n_uavs, cfg.n_steps

@@ -19,6 +19,7 @@ import torch as th
 from gymnasium import spaces
 from sb3_contrib.common.maskable.utils import get_action_masks
 from stable_baselines3 import DQN
+from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.noise import ActionNoise
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import (
@@ -29,12 +30,14 @@ from stable_baselines3.common.type_aliases import (
 )
 from torch.nn import functional
 
+from sb3_sdqn.buffers import PerAgentReplayBuffer, check_agent_key
 from sb3_sdqn.masking import as_bool_mask, masked_argmax, masked_max, sample_valid
 from sb3_sdqn.policies import MASK_KEY, MaskedDQNPolicy, observation_mask
 
 SelfMaskedSharedDQN = TypeVar("SelfMaskedSharedDQN", bound="MaskedSharedDQN")
 
 LOSSES = {"mse": functional.mse_loss, "huber": functional.smooth_l1_loss}
+BOOTSTRAPS = ("next_turn", "own_turn")
 
 
 class MaskedSharedDQN(DQN):
@@ -45,6 +48,12 @@ class MaskedSharedDQN(DQN):
     :param loss: ``"mse"`` (the paper, default) or ``"huber"`` (SB3's ``smooth_l1_loss``).
     :param double_q: double-DQN target: the online network picks the next action (masked argmax),
         the target network scores it.
+    :param bootstrap: ``"next_turn"`` (the paper's serialization: a turn's target is the NEXT
+        agent's view) or ``"own_turn"``: each agent's transition links its own consecutive turns,
+        the rewards in between discounted and summed, bootstrapped from its own next view with
+        γ^m (one shared network and buffer; :class:`sb3_sdqn.buffers.PerAgentReplayBuffer` with
+        ``shared=True``). Needs a ``Discrete(n_agents)`` observation key ``agent_key``.
+    :param agent_key: observation key telling which agent acts (``bootstrap="own_turn"``).
 
     Not supported with Dict observations (SB3 limits): ``optimize_memory_usage`` and ``n_steps > 1``.
     A ``VecNormalize`` wrapper must leave the mask alone (``norm_obs_keys=["obs"]``; SB3 refuses
@@ -64,12 +73,18 @@ class MaskedSharedDQN(DQN):
         *args: Any,
         loss: str = "mse",
         double_q: bool = False,
+        bootstrap: str = "next_turn",
+        agent_key: str = "agent",
         **kwargs: Any,
     ) -> None:
         if loss not in LOSSES:
             raise ValueError(f"loss={loss!r}: must be one of {sorted(LOSSES)}")
+        if bootstrap not in BOOTSTRAPS:
+            raise ValueError(f"bootstrap={bootstrap!r}: must be one of {list(BOOTSTRAPS)}")
         self.loss = loss
         self.double_q = bool(double_q)
+        self.bootstrap = bootstrap
+        self.agent_key = agent_key
         super().__init__(policy, env, *args, **kwargs)
 
     def _setup_model(self) -> None:
@@ -91,9 +106,44 @@ class MaskedSharedDQN(DQN):
                 "(slower), and the Bellman target is NOT masked",
                 stacklevel=2,
             )
+        if self.bootstrap == "own_turn":
+            self._use_own_turn_buffer(shared=True)
         super()._setup_model()
         # SB3 stores train_freq only pickled; this JSON copy lets load(safe=True) restore it.
         self.train_freq_json = [int(self.train_freq.frequency), self.train_freq.unit.value]
+
+    def _use_own_turn_buffer(self, shared: bool) -> None:
+        """Plug in ``PerAgentReplayBuffer`` (own-turn transitions) before SB3 builds the buffer."""
+        check_agent_key(self.observation_space, self.agent_key)
+        if self.replay_buffer_class not in (None, PerAgentReplayBuffer):
+            raise ValueError(
+                f"replay_buffer_class={self.replay_buffer_class.__name__}: own-turn bootstrapping "
+                "uses PerAgentReplayBuffer; leave replay_buffer_class unset"
+            )
+        self.replay_buffer_class = PerAgentReplayBuffer
+        self.replay_buffer_kwargs = {
+            **self.replay_buffer_kwargs,
+            "agent_key": self.agent_key,
+            "gamma": self.gamma,  # the buffer sums rewards over turns and returns γ^m
+            "shared": shared,
+        }
+
+    def _setup_learn(
+        self,
+        total_timesteps: int,
+        callback: MaybeCallback = None,
+        reset_num_timesteps: bool = True,
+        tb_log_name: str = "run",
+        progress_bar: bool = False,
+    ) -> tuple[int, BaseCallback]:
+        """Why: when SB3 resets the env here, pending own-turn transitions would link to the new episode."""
+        env_reset = reset_num_timesteps or self._last_obs is None  # SB3's condition for env.reset()
+        result = super()._setup_learn(
+            total_timesteps, callback, reset_num_timesteps, tb_log_name, progress_bar
+        )
+        if env_reset and isinstance(self.replay_buffer, PerAgentReplayBuffer):
+            self.replay_buffer.drop_pending()
+        return result
 
     def _sample_action(
         self, learning_starts: int, action_noise: ActionNoise | None = None, n_envs: int = 1

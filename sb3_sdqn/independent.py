@@ -23,38 +23,20 @@ last.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any, ClassVar, TypeVar
 
-import numpy as np
 import torch as th
 from gymnasium import spaces
-from stable_baselines3.common.buffers import BaseBuffer, DictReplayBuffer
-from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.policies import BasePolicy
-from stable_baselines3.common.type_aliases import DictReplayBufferSamples, MaybeCallback, PyTorchObs
-from stable_baselines3.common.vec_env import VecNormalize
+from stable_baselines3.common.type_aliases import MaybeCallback, PyTorchObs
 from torch import nn
 
+from sb3_sdqn.buffers import PerAgentReplayBuffer, check_agent_key
 from sb3_sdqn.dqn import MaskedSharedDQN
 from sb3_sdqn.masking import masked_argmax
 from sb3_sdqn.policies import MaskedDQNPolicy, MaskedQNetwork, observation_mask
 
 SelfIndependentDQN = TypeVar("SelfIndependentDQN", bound="IndependentDQN")
-
-_MAX_RECENT = 4096  # acting agents remembered between training rounds
-
-
-def _check_agent_key(observation_space: spaces.Space, agent_key: str) -> int:
-    """Return ``n_agents``; ValueError if ``observation_space[agent_key]`` is not a Discrete space."""
-    sub = observation_space.spaces.get(agent_key) if isinstance(observation_space, spaces.Dict) else None
-    if not isinstance(sub, spaces.Discrete):
-        keys = list(observation_space.spaces) if isinstance(observation_space, spaces.Dict) else None
-        raise ValueError(
-            f"agent_key={agent_key!r}: the observation must be a spaces.Dict with a Discrete(n_agents) "
-            f"key telling which agent acts; got keys {keys} of {observation_space}"
-        )
-    return int(sub.n)
 
 
 class MultiAgentQNetwork(BasePolicy):
@@ -110,7 +92,7 @@ class IndependentDQNPolicy(MaskedDQNPolicy):
     def __init__(
         self, observation_space: spaces.Dict, *args: Any, agent_key: str = "agent", **kwargs: Any
     ) -> None:
-        self.n_agents = _check_agent_key(observation_space, agent_key)
+        self.n_agents = check_agent_key(observation_space, agent_key)
         self.agent_key = agent_key  # set before super().__init__, which builds the nets
         super().__init__(observation_space, *args, **kwargs)
 
@@ -123,230 +105,6 @@ class IndependentDQNPolicy(MaskedDQNPolicy):
     def _get_constructor_parameters(self) -> dict[str, Any]:
         """Why: ``agent_key`` must travel with a policy saved on its own (``policy.save``)."""
         return {**super()._get_constructor_parameters(), "agent_key": self.agent_key}
-
-
-class AgentReplayBuffer(DictReplayBuffer):
-    """One agent's buffer: a one-env ``DictReplayBuffer`` that also stores each transition's discount.
-
-    ``sample`` returns ``discounts`` (``[batch, 1]``, γ^m for a transition spanning m turns).
-    ``dones`` are stored as given (the caller already turned a truncation into ``done = 0``).
-    """
-
-    def __init__(
-        self,
-        buffer_size: int,
-        observation_space: spaces.Dict,
-        action_space: spaces.Space,
-        device: th.device | str = "auto",
-    ) -> None:
-        super().__init__(buffer_size, observation_space, action_space, device, 1, False, False)
-        self.discounts = np.zeros((self.buffer_size, 1), dtype=np.float32)
-
-    def add_transition(
-        self,
-        obs: dict[str, np.ndarray],
-        next_obs: dict[str, np.ndarray],
-        action: np.ndarray,
-        reward: float,
-        done: bool,
-        discount: float,
-    ) -> None:
-        """Store one transition (``obs``/``next_obs`` rows of shape ``[1, ...]``)."""
-        self.discounts[self.pos, 0] = discount
-        # fresh dicts: DictReplayBuffer.add rebinds Discrete keys in the dict it is given
-        self.add(dict(obs), dict(next_obs), action, np.array([reward]), np.array([float(done)]), [{}])
-
-    def _get_samples(  # type: ignore[override]
-        self, batch_inds: np.ndarray, env: VecNormalize | None = None
-    ) -> DictReplayBufferSamples:
-        samples = super()._get_samples(batch_inds, env)
-        return samples._replace(discounts=self.to_torch(self.discounts[batch_inds]))  # [batch, 1]
-
-
-@dataclass
-class _Pending:
-    """An agent's transition still collecting the rewards of the other agents' turns."""
-
-    obs: dict[str, np.ndarray]  # the agent's view at its turn, rows [1, ...]
-    action: np.ndarray  # [1]
-    reward: float  # Σ_{j<m} γ^j r_{k+j} so far
-    discount: float  # γ^m, m = turns covered so far
-
-
-class PerAgentReplayBuffer(DictReplayBuffer):
-    """One ``AgentReplayBuffer`` (capacity ``buffer_size`` each) per agent, for independent learners.
-
-    ``add`` gets SB3's per-turn transitions ``(s_k, a_k, r_k, s_{k+1})``, where ``s_{k+1}`` is the
-    next agent's view, and turns them into each agent's own transitions. Per env it keeps one
-    pending transition per agent: ``(s_k, a_k)`` of agent i's last turn with the discounted sum
-    ``R = Σ_j γ^j r_{k+j}`` of the rewards since then. When agent i acts again at turn k + m, the
-    pending transition is completed with next obs = agent i's view ``s_{k+m}``, ``done = 0`` and
-    discount γ^m, and stored in agent i's buffer. Pending transitions are never sampled.
-
-    At an episode end (SB3 puts the terminal observation in ``next_obs``):
-
-    - terminated (or truncated with ``handle_timeout_termination=False``): every pending transition
-      of that env is completed with ``done = 1`` and next obs = the terminal observation (whatever
-      agent's view it is: with ``done = 1`` its value is multiplied by 0).
-    - truncated (``infos["TimeLimit.truncated"]``, SB3's timeout handling): the pending transition
-      of the agent whose view the terminal observation is (its ``agent_key``) is completed with
-      ``done = 0``, bootstrapping from that agent's own network. The other pending transitions are
-      DROPPED: their agent's next view never came, and bootstrapping one agent's value from
-      another agent's view would couple the learners again. A truncated episode thus loses up to
-      U − 1 transitions (DESIGN §2: the UAV env ends by termination, not truncation).
-
-    ``sample`` draws from the buffer of an agent that acted since the last training round, newest
-    first, so with one env and ``train_freq=1`` it is the agent that just acted. With several
-    (``train_freq = k`` steps and ``gradient_steps = k``, or ``n_envs > 1``) it cycles through them,
-    the start rotating by round, so each gradient step uses one agent's transitions only and every
-    acting agent gets its share. An agent with no complete transition yet (its first turns) is
-    skipped for the next one in that cycle, else any agent with data.
-
-    The pending transitions are dropped when the buffer is pickled (``save_replay_buffer``,
-    ``copy.deepcopy``) and when ``IndependentDQN.learn`` resets the env: they belong to an episode
-    that the next ``learn`` does not continue. Dropping one is always safe (the agent's next turn
-    starts a new one); it loses at most one transition per agent and env.
-
-    :param gamma: discount per turn (``IndependentDQN`` passes its ``gamma``).
-    :param agent_key: observation key (``Discrete(n_agents)``) telling which agent acts.
-    Other arguments: as ``DictReplayBuffer``. With ``VecNormalize`` reward scaling, the (linear)
-    scale and the clip apply to the sum R at sampling time.
-    """
-
-    def __init__(
-        self,
-        buffer_size: int,
-        observation_space: spaces.Dict,
-        action_space: spaces.Space,
-        device: th.device | str = "auto",
-        n_envs: int = 1,
-        optimize_memory_usage: bool = False,
-        handle_timeout_termination: bool = True,
-        gamma: float = 0.99,
-        agent_key: str = "agent",
-    ) -> None:
-        if optimize_memory_usage:
-            raise ValueError("optimize_memory_usage=True: DictReplayBuffer does not support it; use False")
-        if not 0.0 <= gamma <= 1.0:
-            raise ValueError(f"gamma={gamma}: must be in [0, 1]")
-        n_agents = _check_agent_key(observation_space, agent_key)
-        BaseBuffer.__init__(self, buffer_size, observation_space, action_space, device, n_envs=n_envs)
-        self.agent_key = agent_key
-        self.gamma = float(gamma)
-        self.optimize_memory_usage = False
-        self.handle_timeout_termination = handle_timeout_termination
-        self.buffers = [
-            AgentReplayBuffer(buffer_size, observation_space, action_space, device) for _ in range(n_agents)
-        ]
-        self._pending: list[dict[int, _Pending]] = [{} for _ in range(n_envs)]  # per env, by agent
-        self.recent_agents: list[int] = []  # agents that acted since the last training round
-        self.last_sampled_agent: int | None = None
-        self._n_sampled = 0  # batches drawn in the current training round
-        self._n_rounds = 0  # training rounds so far (rotates the first agent of a round)
-
-    @property
-    def device(self) -> th.device:  # type: ignore[override]
-        return self._device
-
-    @device.setter
-    def device(self, value: th.device) -> None:
-        # load_replay_buffer() resets the device on the outer buffer only
-        self._device = value
-        for buffer in self.__dict__.get("buffers", ()):
-            buffer.device = value
-
-    def __getstate__(self) -> dict[str, Any]:
-        """Why: a pickled buffer outlives its episode; pending transitions are dropped (class docstring)."""
-        return {**self.__dict__, "_pending": [{} for _ in range(self.n_envs)]}
-
-    def add(  # type: ignore[override]
-        self,
-        obs: dict[str, np.ndarray],
-        next_obs: dict[str, np.ndarray],
-        action: np.ndarray,
-        reward: np.ndarray,
-        done: np.ndarray,
-        infos: list[dict[str, Any]],
-    ) -> None:
-        """One turn per env: complete the acting agent's pending transition, start its new one."""
-        agents = np.asarray(obs[self.agent_key]).reshape(-1).astype(np.int64).tolist()  # [n_envs]
-        if self._n_sampled:  # a training round has ended: a new round starts with these agents
-            self.recent_agents, self._n_sampled = [], 0
-            self._n_rounds += 1
-        self.recent_agents.extend(agents)
-        del self.recent_agents[:-_MAX_RECENT]  # bounded during a long warm-up
-        action = np.asarray(action)
-        reward = np.asarray(reward, dtype=np.float64).reshape(-1)  # [n_envs]
-        done = np.asarray(done).reshape(-1)  # [n_envs]
-        for env, agent in enumerate(agents):
-            row = slice(env, env + 1)
-            view = {k: np.array(v[row]) for k, v in obs.items()}  # agent's view s_k, rows [1, ...]
-            pending = self._pending[env]
-            own = pending.pop(agent, None)
-            if own is not None:  # agent's previous turn: its next view is this one
-                self._complete(agent, own, view, done=False)
-            for other in pending.values():  # the other agents collect this turn's reward
-                other.reward += other.discount * float(reward[env])
-                other.discount *= self.gamma
-            pending[agent] = _Pending(view, np.array(action[row]), float(reward[env]), self.gamma)
-            if done[env]:
-                self._end_episode(env, {k: np.array(v[row]) for k, v in next_obs.items()}, infos[env])
-
-    def _end_episode(self, env: int, terminal_obs: dict[str, np.ndarray], info: dict[str, Any]) -> None:
-        """Complete or drop env ``env``'s pending transitions at its episode end (class docstring)."""
-        truncated = self.handle_timeout_termination and bool(info.get("TimeLimit.truncated", False))
-        owner = int(np.asarray(terminal_obs[self.agent_key]).reshape(-1)[0])  # whose view it is
-        for agent, pending in self._pending[env].items():
-            if not truncated:
-                self._complete(agent, pending, terminal_obs, done=True)
-            elif agent == owner:
-                self._complete(agent, pending, terminal_obs, done=False)
-        self._pending[env] = {}
-
-    def _complete(self, agent: int, pending: _Pending, next_obs: dict[str, np.ndarray], done: bool) -> None:
-        self.buffers[agent].add_transition(
-            pending.obs, next_obs, pending.action, pending.reward, done, pending.discount
-        )
-
-    def drop_pending(self) -> None:
-        """Forget every pending transition (call when the envs are reset outside an episode end)."""
-        self._pending = [{} for _ in range(self.n_envs)]
-
-    def n_pending(self) -> int:
-        """Pending (incomplete, not sampleable) transitions, summed over envs and agents."""
-        return sum(len(pending) for pending in self._pending)
-
-    def sample(self, batch_size: int, env: VecNormalize | None = None) -> DictReplayBufferSamples:  # type: ignore[override]
-        """A batch from one agent's complete transitions, with ``discounts`` (``[batch, 1]``)."""
-        agents = self.recent_agents or [i for i, b in enumerate(self.buffers) if b.size() > 0]
-        if not agents or all(b.size() == 0 for b in self.buffers):
-            raise ValueError(
-                "PerAgentReplayBuffer.sample: no agent has a complete transition yet; add transitions "
-                "until an agent acts twice (or its episode ends)"
-            )
-        turn = self._n_sampled + self._n_rounds
-        ready = (agents[-1 - (turn + j) % len(agents)] for j in range(len(agents)))
-        agent = next((a for a in ready if self.buffers[a].size() > 0), None)
-        if agent is None:  # no recent agent has data yet: any agent that has
-            agent = next(i for i, b in enumerate(self.buffers) if b.size() > 0)
-        self._n_sampled += 1
-        self.last_sampled_agent = agent
-        return self.buffers[agent].sample(batch_size, env=env)
-
-    def _get_samples(
-        self, batch_inds: np.ndarray, env: VecNormalize | None = None
-    ) -> DictReplayBufferSamples:  # type: ignore[override]
-        raise NotImplementedError("indices are per agent: use sample() or buffers[agent]._get_samples()")
-
-    def size(self) -> int:
-        """Complete transitions, summed over agents (pending ones excluded)."""
-        return sum(b.size() for b in self.buffers)
-
-    def reset(self) -> None:
-        for b in self.buffers:
-            b.reset()
-        self.drop_pending()
-        self.recent_agents, self._n_sampled, self._n_rounds = [], 0, 0
 
 
 class IndependentDQN(MaskedSharedDQN):
@@ -374,12 +132,13 @@ class IndependentDQN(MaskedSharedDQN):
         agent_key: str = "agent",
         **kwargs: Any,
     ) -> None:
-        self.agent_key = agent_key
-        super().__init__(policy, env, *args, **kwargs)
+        if kwargs.pop("bootstrap", "own_turn") != "own_turn":
+            raise ValueError("bootstrap: IndependentDQN always bootstraps each agent from its own next turn")
+        super().__init__(policy, env, *args, agent_key=agent_key, **kwargs)
 
     def _setup_model(self) -> None:
-        """Why: plug in the per-agent policy and buffers (and check the agent key) before SB3 builds them."""
-        _check_agent_key(self.observation_space, self.agent_key)
+        """Why: plug in the per-agent policy and one buffer per agent before SB3 builds them."""
+        check_agent_key(self.observation_space, self.agent_key)
         if not issubclass(self.policy_class, IndependentDQNPolicy):
             raise ValueError(
                 f"policy={self.policy_class.__name__}: IndependentDQN needs IndependentDQNPolicy"
@@ -389,31 +148,9 @@ class IndependentDQN(MaskedSharedDQN):
                 f"replay_buffer_class={self.replay_buffer_class.__name__}: "
                 "IndependentDQN always uses PerAgentReplayBuffer"
             )
-        self.replay_buffer_class = PerAgentReplayBuffer
-        self.replay_buffer_kwargs = {
-            **self.replay_buffer_kwargs,
-            "agent_key": self.agent_key,
-            "gamma": self.gamma,  # the buffer sums rewards over turns and returns γ^m
-        }
+        self._use_own_turn_buffer(shared=False)
         self.policy_kwargs = {**self.policy_kwargs, "agent_key": self.agent_key}
         super()._setup_model()
-
-    def _setup_learn(
-        self,
-        total_timesteps: int,
-        callback: MaybeCallback = None,
-        reset_num_timesteps: bool = True,
-        tb_log_name: str = "run",
-        progress_bar: bool = False,
-    ) -> tuple[int, BaseCallback]:
-        """Why: when SB3 resets the env here, pending transitions would link to the new episode."""
-        env_reset = reset_num_timesteps or self._last_obs is None  # SB3's condition for env.reset()
-        result = super()._setup_learn(
-            total_timesteps, callback, reset_num_timesteps, tb_log_name, progress_bar
-        )
-        if env_reset and isinstance(self.replay_buffer, PerAgentReplayBuffer):
-            self.replay_buffer.drop_pending()
-        return result
 
     def learn(
         self: SelfIndependentDQN,

@@ -20,6 +20,7 @@ from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
 from stable_baselines3.dqn.policies import DQNPolicy, QNetwork
 from torch import nn
 
+from sb3_sdqn.heads import BlockQHead
 from sb3_sdqn.masking import masked_argmax
 
 MASK_KEY = "action_mask"
@@ -67,7 +68,34 @@ class ObsKeysExtractor(BaseFeaturesExtractor):
 
 
 class MaskedQNetwork(QNetwork):
-    """``QNetwork`` whose greedy action is restricted to the valid actions."""
+    """``QNetwork`` whose greedy action is restricted to the valid actions.
+
+    Same arguments as SB3's ``QNetwork``, plus the head options of :class:`sb3_sdqn.heads.BlockQHead`
+    (``action_blocks``, ``dueling``, ``branching``; all off: SB3's flat MLP, the paper's network).
+    """
+
+    def __init__(
+        self,
+        *args: Any,
+        action_blocks: Sequence[Sequence[int]] | None = None,
+        dueling: bool = False,
+        branching: bool = False,
+        **kwargs: Any,
+    ) -> None:
+        super().__init__(*args, **kwargs)
+        self.head_kwargs = {"action_blocks": action_blocks, "dueling": dueling, "branching": branching}
+        if action_blocks is not None or dueling or branching:
+            # Why: replace SB3's flat MLP by the block head; forward() and masking are unchanged.
+            self.q_net = BlockQHead(
+                self.features_dim,
+                self.net_arch,
+                self.activation_fn,
+                int(self.action_space.n),
+                **self.head_kwargs,
+            )
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        return {**super()._get_constructor_parameters(), **self.head_kwargs}
 
     def _predict(
         self, observation: PyTorchObs, deterministic: bool = True, action_masks: th.Tensor | None = None
@@ -79,9 +107,14 @@ class MaskedQNetwork(QNetwork):
 class MaskedDQNPolicy(DQNPolicy):
     """DQN policy (online + target ``MaskedQNetwork``) for Dict observations with an action mask.
 
-    Same arguments as SB3's ``DQNPolicy``; only the default features extractor differs
+    Same arguments as SB3's ``DQNPolicy``; the default features extractor differs
     (``ObsKeysExtractor`` reading ``"obs"``). ``predict`` accepts ``action_masks`` (sb3-contrib
     protocol), which overrides the observation's mask.
+
+    :param action_blocks: layout of a concatenated action space, ``[n_first, n_second]`` per block
+        (first-major), e.g. UAVNoma-v0's ``[[7, 1], [7, 3], [7, 9], [7, 9], [7, 9]]`` (moves × gears).
+    :param dueling: value per block plus centred advantages (:class:`sb3_sdqn.heads.BlockQHead`).
+    :param branching: a first-action head shared by all blocks plus a second-action head per block.
     """
 
     q_net: MaskedQNetwork
@@ -99,7 +132,11 @@ class MaskedDQNPolicy(DQNPolicy):
         normalize_images: bool = True,
         optimizer_class: type[th.optim.Optimizer] = th.optim.Adam,
         optimizer_kwargs: dict[str, Any] | None = None,
+        action_blocks: Sequence[Sequence[int]] | None = None,
+        dueling: bool = False,
+        branching: bool = False,
     ) -> None:
+        self.head_kwargs = {"action_blocks": action_blocks, "dueling": dueling, "branching": branching}
         super().__init__(
             observation_space,
             action_space,
@@ -116,7 +153,11 @@ class MaskedDQNPolicy(DQNPolicy):
     def make_q_net(self) -> MaskedQNetwork:
         """Why: build the masking ``QNetwork`` subclass instead of SB3's (one per call, not shared)."""
         net_args = self._update_features_extractor(self.net_args, features_extractor=None)
-        return MaskedQNetwork(**net_args).to(self.device)
+        return MaskedQNetwork(**net_args, **self.head_kwargs).to(self.device)
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        """Why: the head options must travel with a policy saved on its own (``policy.save``)."""
+        return {**super()._get_constructor_parameters(), **self.head_kwargs}
 
     def _predict(
         self, obs: PyTorchObs, deterministic: bool = True, action_masks: th.Tensor | None = None

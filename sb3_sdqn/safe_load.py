@@ -70,8 +70,9 @@ from stable_baselines3.dqn.policies import DQNPolicy
 from stable_baselines3.dqn.policies import MultiInputPolicy as DQNMultiInputPolicy
 from torch import nn
 
+from sb3_sdqn.buffers import PerAgentReplayBuffer
 from sb3_sdqn.dqn import MaskedSharedDQN
-from sb3_sdqn.independent import IndependentDQN, IndependentDQNPolicy, PerAgentReplayBuffer
+from sb3_sdqn.independent import IndependentDQN, IndependentDQNPolicy
 from sb3_sdqn.policies import MaskedDQNPolicy, ObsKeysExtractor
 from sb3_sdqn.ppo import MaskedObsPPO
 
@@ -149,6 +150,8 @@ BUFFER_CLASSES: dict[str, type] = {
 }
 """Replay / rollout buffer classes a zip may name."""
 
+# Modules whose classes moved: zips written before name the old module (same classes).
+_MOVED_MODULES = {"sb3_sdqn.independent": "sb3_sdqn.buffers"}
 _CLASS_TYPES = ("<class 'abc.ABCMeta'>", "<class 'type'>")
 _SCHEDULE_TYPES = {
     "<class 'stable_baselines3.common.utils.FloatSchedule'>",
@@ -351,7 +354,7 @@ def _named_class(path: Path, key: str, field: dict[str, Any], allowed: Mapping[s
     candidates = [
         cls
         for cls in allowed.values()
-        if cls.__module__ == module and (not names or cls.__qualname__ in names)
+        if cls.__module__ in (module, _MOVED_MODULES.get(module)) and (not names or cls.__qualname__ in names)
     ]
     if len(candidates) != 1:
         named = f"{module}.{next(iter(names))}" if names else f"a class of module {module!r}"

@@ -50,7 +50,7 @@ from sb3_sdqn.independent import IndependentDQN
 from sb3_sdqn.policies import ObsKeysExtractor
 from sb3_sdqn.ppo import MaskedObsPPO
 
-SHARED_DQN_NAMES = ("sdqn", "mutual", "sdqn2d", "sdqn_nomask", "sdqn_oma", "sdqn_norecluster")
+SHARED_DQN_NAMES = ("sdqn", "mutual", "sdqn2d", "sdqn_nomask", "sdqn_oma", "sdqn_norecluster", "sdqn_plus")
 """The experiments that train ``MaskedSharedDQN`` (they differ only by ``env_kwargs``)."""
 
 ALGO_CLASSES: dict[str, type[BaseAlgorithm]] = {

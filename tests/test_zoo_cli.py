@@ -52,6 +52,13 @@ EXPECTED_ENV_KWARGS = {
     "sdqn_nomask": {"action_masking": False},
     "sdqn_oma": {"access": "oma"},
     "sdqn_norecluster": {"recluster_interval_s": None},
+    "sdqn_plus": {
+        "observe_agent_index": True,
+        "observe_user_offsets": True,
+        "user_offset_scale_m": 50.0,
+        "observe_cluster_size": True,
+        "observe_time_to_go": True,
+    },
     "maskppo": {},
 }
 SCALAR_TAGS = {
@@ -208,14 +215,17 @@ def test_sdqn_config_has_the_paper_hyperparameters():
 
 
 def test_dqn_family_configs_differ_only_by_env_kwargs():
-    """A variant is a config field (DESIGN §1): everything but env_kwargs equals sdqn.yml."""
+    """A variant is a config field (DESIGN §1): everything but env_kwargs equals sdqn.yml.
+
+    SDQN+ (beyond the paper) is the exception: its own hyperparameters are the point of it.
+    """
 
     def without_env_kwargs(algo: str) -> dict:
         hp = yaml.safe_load((ROOT / "zoo_configs" / f"{algo}.yml").read_text())[ENV_ID]
         return {k: v for k, v in hp.items() if k != "env_kwargs"}
 
     reference = without_env_kwargs("sdqn")
-    for algo in DQN_FAMILY:
+    for algo in (a for a in DQN_FAMILY if a != "sdqn_plus"):
         assert without_env_kwargs(algo) == reference, algo
     maskppo = without_env_kwargs("maskppo")
     assert (maskppo["callback"], maskppo["env_wrapper"]) == (reference["callback"], reference["env_wrapper"])

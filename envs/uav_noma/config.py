@@ -15,6 +15,7 @@ from typing import Any
 
 ACCESS_SCHEMES = ("noma", "oma")
 CHANNEL_MODELS = ("3gpp", "paper")
+REWARD_SHAPINGS = ("none", "action_mean")
 
 
 @dataclass(frozen=True)
@@ -114,6 +115,12 @@ class ScenarioConfig:
     # --- reward and observation (DESIGN §7, §8) ---
     reward_scale: float = 0.1
     """Reward = reward_scale · R(t)[kb/s] / 2^λ."""
+    reward_shaping: str = "none"
+    """``"none"`` (the paper) or ``"action_mean"``: potential-based shaping r + γ_s·Φ(s') − Φ(s) with
+    Φ = the mean reward over the acting UAV's valid actions (beyond the paper; it keeps the optimal
+    policies). ``info["throughput_mb"]`` stays the true throughput."""
+    shaping_gamma: float = 0.99
+    """γ_s of the shaping, per turn; equal to the learner's γ, the optimal policies are kept exactly."""
     observe_agent_index: bool = False
     """Add a ``"agent"`` key (Discrete(U)) to the observation: the acting UAV (independent-DQN baseline)."""
     observe_cluster_size: bool = False
@@ -123,6 +130,9 @@ class ScenarioConfig:
     observe_user_offsets: bool = False
     """Append the horizontal offsets of the acting UAV's users (beyond the paper: eq. 22 has no user
     geometry), in the order of their CSI in the state, padded to the capacity υ (2υ values)."""
+    user_offset_scale_m: float | None = None
+    """With ``observe_user_offsets``: ``None`` maps offsets of ±area to [0, 1] (a 50 m offset is a 0.025
+    change); a length in m gives one unit per that length (e.g. 50: a usable input scale)."""
 
     # ------------------------------------------------------------------ validation
     def __post_init__(self) -> None:
@@ -155,12 +165,19 @@ class ScenarioConfig:
         _check_nonnegative(self, "qos_rate_bps")
         _check_positive(self, "reward_scale")
         _check_positive(self, "cluster_uav_weight")
+        if isinstance(self.shaping_gamma, bool) or not (
+            isinstance(self.shaping_gamma, int | float) and 0 <= self.shaping_gamma <= 1
+        ):
+            _fail("shaping_gamma", self.shaping_gamma, "a number in [0, 1]")
+        if self.user_offset_scale_m is not None:
+            _check_positive(self, "user_offset_scale_m")
         _check_finite(self, "noise_psd_dbm_per_hz")
         _check_finite(self, "max_tx_power_dbm")
         for name, allowed in (
             ("access", ACCESS_SCHEMES),
             ("channel", CHANNEL_MODELS),
             ("flight_dims", (2, 3)),
+            ("reward_shaping", REWARD_SHAPINGS),
         ):
             if getattr(self, name) not in allowed:
                 _fail(name, getattr(self, name), f"one of {allowed}")

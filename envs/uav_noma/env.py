@@ -16,7 +16,9 @@ move, keeps the previous power gear and is penalized (λ = 1).
 ``"action_mask"`` MultiBinary(A); optionally ``"agent"`` Discrete(U), the acting UAV.
 
 ## Rewards
-r = reward_scale · R(t)[kb/s] / 2^λ after the acting UAV's move, λ as in §8.
+r = reward_scale · R(t)[kb/s] / 2^λ after the acting UAV's move, λ as in §8. With
+``reward_shaping="action_mean"``: r + γ_s·Φ(s') − Φ(s), Φ the mean reward over the acting UAV's valid
+actions (0 at the end), ``info["shaping"]`` the added term.
 
 ## Episode end
 ``terminated=True`` at t = T (the service ends): T/Δt·U env steps. Never truncated by the env itself.
@@ -42,7 +44,7 @@ from envs.uav_noma.config import ScenarioConfig
 from envs.uav_noma.mobility import StreetMap, draw_destinations, make_street_map, plan_routes, positions_at
 from envs.uav_noma.noma import acting_uav_rates_bps
 from envs.uav_noma.observation import csi_of_snr, snr_db_of_gain, state_of_csi, user_offsets
-from envs.uav_noma.reward import LinkState, qos_penalty_exponent, reward
+from envs.uav_noma.reward import LinkState, action_mean_potential, qos_penalty_exponent, reward
 
 _SEED_SPAN = 2**31 - 1
 _ALL_MOVES = np.arange(len(MOVES))
@@ -152,8 +154,12 @@ class UAVNomaEnv(gym.Env):
         n_obs = 3 * cfg.n_uavs + cfg.n_users
         n_obs += (cfg.capacity + 1) * cfg.observe_cluster_size + cfg.observe_time_to_go
         n_obs += 2 * cfg.capacity * cfg.observe_user_offsets
+        low, high = np.zeros(n_obs, np.float32), np.ones(n_obs, np.float32)
+        if cfg.observe_user_offsets and cfg.user_offset_scale_m is not None:  # the last 2υ entries
+            bound = cfg.area_size_m / cfg.user_offset_scale_m
+            low[n_obs - 2 * cfg.capacity :], high[n_obs - 2 * cfg.capacity :] = -bound, bound
         obs_spaces: dict[str, spaces.Space] = {
-            "obs": spaces.Box(0.0, 1.0, (n_obs,), np.float32),
+            "obs": spaces.Box(low, high, (n_obs,), np.float32),
             "action_mask": spaces.MultiBinary(self.table.n_actions),
         }
         if cfg.observe_agent_index:
@@ -218,7 +224,7 @@ class UAVNomaEnv(gym.Env):
         if valid:
             # Score every valid action from the state before the move (the λ rule, DESIGN §8). The executed
             # action is one of them, so its rates are a row of the same batch.
-            candidates = self._acting_uav_rates(u, uav_gain[turn.move], turn.level_fraction, turn.split_ratio)
+            candidates = self._candidate_rates()
             rates = candidates[row]
         else:  # an invalid index keeps the previous gear (DESIGN §6)
             candidates = None
@@ -251,7 +257,12 @@ class UAVNomaEnv(gym.Env):
         else:
             self._turn = u + 1
         info["throughput_mb"] = self._throughput_bit / 1e6
+        potential = self._potential() if cfg.reward_shaping != "none" else 0.0
         self._start_turn()
+        if cfg.reward_shaping != "none":
+            next_potential = 0.0 if terminated else self._potential()
+            info["shaping"] = cfg.shaping_gamma * next_potential - potential
+            r += info["shaping"]
         return self._observation(), r, terminated, False, info
 
     def action_masks(self) -> np.ndarray:
@@ -381,9 +392,27 @@ class UAVNomaEnv(gym.Env):
             cfg.bandwidth_hz,
         )
 
+    def _candidate_rates(self) -> np.ndarray:
+        """User rates (n_valid, K) of the acting UAV's valid actions from this turn's state, once per turn."""
+        if self._turn_candidates is None:
+            u, turn = self._turn, self._turn_actions
+            uav_gain = self._moved_gain[u]  # [7, K] g_{u,·} at each move's position
+            self._turn_candidates = self._acting_uav_rates(
+                u, uav_gain[turn.move], turn.level_fraction, turn.split_ratio
+            )
+        return self._turn_candidates
+
+    def _potential(self) -> float:
+        """Φ of this turn's state for ``reward_shaping`` (``envs.uav_noma.reward.action_mean_potential``)."""
+        if not len(self._turn_actions.mask.nonzero()[0]):
+            return 0.0
+        cfg = self.cfg
+        return action_mean_potential(self._candidate_rates(), cfg.qos_rate_bps, cfg.reward_scale)
+
     def _start_turn(self) -> None:
         """Decode the acting UAV's valid actions once: its block, minus disallowed moves."""
         cfg, u = self.cfg, self._turn
+        self._turn_candidates: np.ndarray | None = None
         n = self._sizes[u]
         if self._mask_is_block:
             self._turn_actions = self._block_actions[n]
@@ -417,7 +446,14 @@ class UAVNomaEnv(gym.Env):
         if cfg.observe_user_offsets:
             extras.append(
                 user_offsets(
-                    u, self._uav_xyz, self._user_xy, self._csi, self._serving, cfg.capacity, cfg.area_size_m
+                    u,
+                    self._uav_xyz,
+                    self._user_xy,
+                    self._csi,
+                    self._serving,
+                    cfg.capacity,
+                    cfg.area_size_m,
+                    cfg.user_offset_scale_m,
                 )
             )
         if extras:

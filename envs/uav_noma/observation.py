@@ -83,11 +83,14 @@ def user_offsets(
     serving: np.ndarray,
     capacity: int,
     area_size_m: float,
+    scale_m: float | None = None,
 ) -> np.ndarray:
-    """Where the acting UAV's users are: (user − UAV) xy offsets mapped from ±area to [0, 1], shape (2υ,).
+    """Where the acting UAV's users are: (user − UAV) xy offsets, shape (2υ,).
 
     Beyond the paper (eq. 22 locates no user): users in the order of their CSI in the state (weakest
-    first), as (x, y) pairs; unused slots are 0.5 (zero offset).
+    first), as (x, y) pairs. ``scale_m=None``: offsets mapped from ±area to [0, 1], unused slots 0.5
+    (zero offset); a 50 m offset is then a 0.025 change. ``scale_m`` in m: offset / scale_m (one
+    unit per ``scale_m``, in ±area/scale_m), unused slots 0.
 
     :param user_xy_m: user positions, shape (K, 2), m.
     :param csi: CSI features (K,), which fix the order.
@@ -95,8 +98,13 @@ def user_offsets(
     """
     own = np.flatnonzero(serving == acting_uav)
     own = own[np.argsort(csi[own], kind="stable")]
-    offsets = np.full((capacity, 2), 0.5, dtype=np.float32)
-    offsets[: own.size] = (user_xy_m[own] - uav_xyz_m[acting_uav, :2]) / (2.0 * area_size_m) + 0.5
+    delta = user_xy_m[own] - uav_xyz_m[acting_uav, :2]  # [n_own, 2], m
+    if scale_m is None:
+        offsets = np.full((capacity, 2), 0.5, dtype=np.float32)
+        offsets[: own.size] = delta / (2.0 * area_size_m) + 0.5
+    else:
+        offsets = np.zeros((capacity, 2), dtype=np.float32)
+        offsets[: own.size] = delta / scale_m
     return offsets.ravel()
 
 

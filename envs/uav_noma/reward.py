@@ -102,3 +102,24 @@ def qos_penalty_exponent(rates: np.ndarray, qos_rate_bps: float, candidate_rates
 def reward(sum_rate_bps: float, penalty_exponent: int, reward_scale: float) -> float:
     """r = reward_scale · R(t)[kb/s] / 2^λ (eq. 26)."""
     return reward_scale * (sum_rate_bps / 1e3) / (2.0**penalty_exponent)
+
+
+def candidate_rewards(candidate_rates: np.ndarray, qos_rate_bps: float, reward_scale: float) -> np.ndarray:
+    """The reward of eq. 26 each candidate would earn, shape (n,), from their rates (n, K) in bit/s.
+
+    λ per candidate as :func:`qos_penalty_exponent`: 1 where a user is below R_QoS while some candidate
+    meets QoS for every user.
+    """
+    meets = candidate_rates.min(axis=1, initial=np.inf) >= qos_rate_bps  # [n]
+    penalty = (~meets) & meets.any()
+    return reward_scale * (candidate_rates.sum(axis=1) / 1e3) / 2.0**penalty
+
+
+def action_mean_potential(candidate_rates: np.ndarray, qos_rate_bps: float, reward_scale: float) -> float:
+    """Φ(s): the mean reward over the acting UAV's valid actions in turn state s (beyond the paper).
+
+    As a potential, r' = r + γ·Φ(s') − Φ(s) (Ng, Harada & Russell 1999) keeps every optimal policy
+    and, at γ = 0, is the reward minus the mean over the UAV's own alternatives: the level of R(t)
+    that no action of this UAV changes (the other UAVs' users, this second's fading) cancels.
+    """
+    return float(candidate_rewards(candidate_rates, qos_rate_bps, reward_scale).mean())

@@ -1,0 +1,139 @@
+"""SDQN+'s learning options: block Q-heads (dueling, branching) and own-turn bootstrapping.
+
+Hand-computed values on tiny layouts; the shared own-turn buffer is checked against the same
+scripted episode as the independent learners' buffer (tests/test_independent_dqn.py).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch as th
+from stable_baselines3.common.env_util import make_vec_env
+from test_independent_dqn import GAMMA, TRUNCATED_ACTIONS, play
+from toy_envs import MASKS, N_ACTIONS, make_toy_env
+
+from sb3_sdqn import MaskedSharedDQN, PerAgentReplayBuffer
+from sb3_sdqn.heads import BlockQHead, check_action_blocks
+
+BLOCKS = [[2, 1], [2, 2]]  # block 0: actions 0, 1 (i = 0, 1); block 1: actions 2..5 (i, j) first-major
+
+
+def head(**kwargs) -> BlockQHead:
+    """An identity trunk (net_arch = []) over 1 input feature = 1, so each output is its bias."""
+    return BlockQHead(1, [], th.nn.ReLU, 6, action_blocks=BLOCKS, **kwargs)
+
+
+def set_bias(layer: th.nn.Linear, values: list[float]) -> None:
+    with th.no_grad():
+        layer.weight.zero_()
+        layer.bias.copy_(th.tensor(values))
+
+
+def test_branching_adds_the_shared_first_head_and_the_blocks_second_head():
+    q_head = head(branching=True)
+    set_bias(q_head.first, [10.0, 20.0])  # first sub-action i = 0, 1 (shared by both blocks)
+    set_bias(q_head.second, [1.0, 2.0, 3.0])  # block 0: j = 0 → 1; block 1: j = 0, 1 → 2, 3
+    q = q_head(th.ones(1, 1))
+    # block 0: (i, j) = (0, 0), (1, 0); block 1: (0, 0), (0, 1), (1, 0), (1, 1)
+    assert q.tolist() == [[11.0, 21.0, 12.0, 13.0, 22.0, 23.0]]
+
+
+def test_dueling_branching_centres_each_branch_and_adds_the_blocks_value():
+    q_head = head(branching=True, dueling=True)
+    set_bias(q_head.first, [10.0, 20.0])  # centred: −5, +5
+    set_bias(q_head.second, [1.0, 2.0, 3.0])  # centred per block: 0 | −0.5, +0.5
+    set_bias(q_head.value, [100.0, 200.0])
+    q = q_head(th.ones(1, 1))
+    assert q.tolist() == [[95.0, 105.0, 194.5, 195.5, 204.5, 205.5]]
+
+
+def test_dueling_without_branching_centres_the_advantages_within_each_block():
+    q_head = head(dueling=True)
+    set_bias(q_head.advantage, [1.0, 3.0, 0.0, 4.0, 8.0, 0.0])  # block means 2 and 3
+    set_bias(q_head.value, [10.0, 20.0])
+    assert q_head(th.ones(1, 1)).tolist() == [[9.0, 11.0, 17.0, 21.0, 25.0, 17.0]]
+
+
+@pytest.mark.parametrize(
+    "blocks, match",
+    [([], "non-empty"), ([[2, 1], [2]], "pairs"), ([[2, 0]], "positive"), ([[2, 1], [2, 3]], "hold 8")],
+)
+def test_bad_action_blocks_are_rejected_naming_the_field(blocks, match):
+    with pytest.raises(ValueError, match=f"action_blocks=.*{match}"):
+        check_action_blocks(blocks, 6)
+
+
+def test_branching_needs_the_same_first_size_in_every_block():
+    with pytest.raises(ValueError, match="same n_first"):
+        BlockQHead(1, [], th.nn.ReLU, 5, action_blocks=[[2, 1], [3, 1]], branching=True)
+
+
+def test_masked_greedy_action_of_a_block_head_policy_is_valid():
+    """The head changes how Q is built, not where masking applies: greedy actions stay valid."""
+    env = make_vec_env(lambda: make_toy_env(), n_envs=1, seed=0)
+    blocks = [[1, N_ACTIONS]]
+    model = MaskedSharedDQN(
+        "MaskedDQNPolicy",
+        env,
+        policy_kwargs=dict(net_arch=[8], action_blocks=blocks, branching=True, dueling=True),
+        seed=0,
+    )
+    obs = {"obs": np.random.default_rng(0).random((4, 6)).astype(np.float32), "action_mask": MASKS}
+    actions, _ = model.predict(obs, deterministic=True)
+    assert all(MASKS[row, a] for row, a in enumerate(actions))
+
+
+# ---------------------------------------------------------------------- own-turn bootstrapping
+def own_turn_model(**kwargs) -> MaskedSharedDQN:
+    env = make_vec_env(lambda: make_toy_env(n_agents=3, terminate=False, step_reward=True), n_envs=1, seed=0)
+    params = dict(learning_starts=10_000, batch_size=4, policy_kwargs=dict(net_arch=[16]), seed=0)
+    return MaskedSharedDQN("MaskedDQNPolicy", env, gamma=GAMMA, bootstrap="own_turn", **{**params, **kwargs})
+
+
+def test_own_turn_links_each_agents_own_turns_in_one_shared_buffer():
+    model = own_turn_model()
+    buffer = model.replay_buffer
+    assert isinstance(buffer, PerAgentReplayBuffer) and buffer.shared and len(buffer.buffers) == 1
+    play(model, TRUNCATED_ACTIONS[:5])  # turns 0..4 by agents 0, 1, 2, 0, 1
+    # complete: agent 0's turn 0 → 3 and agent 1's turn 1 → 4, both in the one buffer
+    samples = buffer.buffers[0]._get_samples(np.array([0, 1]))
+    # R_0 = 1 + ½·2 + ¼·3 = 2.75; R_1 = 2 + ½·3 + ¼·4 = 4.5; discount γ³ = 1/8 each
+    assert samples.rewards.flatten().tolist() == [2.75, 4.5]
+    assert samples.discounts.flatten().tolist() == [0.125, 0.125]
+    assert samples.observations["agent"].flatten().tolist() == [0, 1]
+    assert samples.next_observations["agent"].flatten().tolist() == [0, 1]  # each its own next view
+    assert buffer.sample(8).rewards.shape == (8, 1)
+
+
+def test_own_turn_needs_the_agent_key():
+    env = make_vec_env(lambda: make_toy_env(), n_envs=1, seed=0)
+    with pytest.raises(ValueError, match="agent_key='agent'"):
+        MaskedSharedDQN("MaskedDQNPolicy", env, bootstrap="own_turn")
+
+
+def test_unknown_bootstrap_is_rejected():
+    env = make_vec_env(lambda: make_toy_env(n_agents=2), n_envs=1, seed=0)
+    with pytest.raises(ValueError, match="bootstrap='own'.*next_turn.*own_turn"):
+        MaskedSharedDQN("MaskedDQNPolicy", env, bootstrap="own")
+
+
+def test_own_turn_learns_and_round_trips_through_a_safe_load(tmp_path):
+    """A short run trains (gradient steps taken, no NaN); save + safe load keeps options and outputs."""
+    model = own_turn_model(
+        learning_starts=20,
+        policy_kwargs=dict(net_arch=[16], action_blocks=[[1, N_ACTIONS]], dueling=True),
+        double_q=True,
+        loss="huber",
+    )
+    model.learn(200)
+    assert model._n_updates > 0
+    model.save(tmp_path / "plus.zip")
+    loaded = MaskedSharedDQN.load(tmp_path / "plus.zip", safe=True, env=model.get_env())
+    assert (loaded.bootstrap, loaded.double_q, loaded.loss) == ("own_turn", True, "huber")
+    assert loaded.policy.head_kwargs == model.policy.head_kwargs
+    obs = model.get_env().reset()
+    with th.no_grad():
+        q = model.q_net(model.policy.obs_to_tensor(obs)[0])
+        q_loaded = loaded.q_net(loaded.policy.obs_to_tensor(obs)[0])
+    assert th.isfinite(q).all() and th.allclose(q, q_loaded)
