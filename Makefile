@@ -1,5 +1,5 @@
 # sb3-sdqn: common tasks. `make help` lists targets and variables; every variable has a `?=` default,
-# so a fresh clone needs only `make train ALGO=sdqn`. Training goes through rl-zoo3 (DESIGN §10).
+# so a fresh clone needs only `make train ALGO=sdqn`. Training goes through rl-zoo3 (MODEL.md §10).
 
 SHELL := /bin/bash
 .DEFAULT_GOAL := help
@@ -118,7 +118,7 @@ bench: $(VENV_STAMP) ## env and learner speed benchmarks
 soak: $(VENV_STAMP) ## SOAK_TURNS (10⁶) random valid turns over generated configs, env invariants checked every turn
 	$(PY) benchmarks/soak.py --turns $(SOAK_TURNS)
 
-# --- results report (experiments/, DESIGN §11–12) -------------------------------------------------
+# --- results report (experiments/, MODEL.md §11–12) -------------------------------------------------
 # `make figures`: every run of F1–F6 and T1 (finished runs are skipped: stop and rerun at will; other
 # processes or machines sharing RESULTS join in), then docs/figures/* and docs/RESULTS.md.
 BUDGET ?= paper

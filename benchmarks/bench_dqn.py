@@ -1,6 +1,6 @@
 """Learner speed benchmark: MaskedSharedDQN vs SB3's DQN vs a raw torch loop, on UAVNoma-v0.
 
-All three run the paper's hyperparameters (DESIGN §10: 15→70→217 MLP, Adam 1e-3, MSE, batch 128,
+All three run the paper's hyperparameters (MODEL.md §10: 15→70→217 MLP, Adam 1e-3, MSE, batch 128,
 one gradient step per env step, target update every 2000 steps) with ``learning_starts`` small, so
 the timed steps all train. SB3's DQN ignores the masks but reads ``"obs"`` through the same
 ``ObsKeysExtractor``, so the networks are identical; the raw loop is what a hand-written masked DQN
@@ -36,7 +36,7 @@ from sb3_sdqn.policies import ObsKeysExtractor
 ENV_ID = "UAVNoma-v0"
 PAPER_TURNS = 300 * 540  # 300 episodes × 180 s × 3 UAVs
 WARMUP = 500  # steps before timing: fills learning_starts and warms torch
-PAPER = {  # DESIGN §10, except learning_starts (small so the timed part trains)
+PAPER = {  # MODEL.md §10, except learning_starts (small so the timed part trains)
     "learning_rate": 1e-3,
     "buffer_size": 10_000,
     "batch_size": 128,

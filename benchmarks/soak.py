@@ -1,6 +1,6 @@
 """Soak test of UAVNoma-v0: many random valid turns over hypothesis-generated valid configs.
 
-Every turn (and after every reset) it checks the env's invariants (DESIGN §2–§9):
+Every turn (and after every reset) it checks the env's invariants (MODEL.md §2–§9):
 
 =============================  ==========================================================================
 invariant                      what is checked

@@ -1,4 +1,4 @@
-"""UAV-NOMA simulation (DESIGN.md §1–9). ``import envs`` registers ``UAVNoma-v0``."""
+"""UAV-NOMA simulation (MODEL.md §1–9). ``import envs`` registers ``UAVNoma-v0``."""
 
 from gymnasium.envs.registration import register, registry
 

@@ -1,8 +1,8 @@
 """Where the greedy reference's throughput comes from: moving, or choosing power gears?
 
-The greedy reference (DESIGN §10) scores every valid action one step ahead on the mean channel. This
+The greedy reference (MODEL.md §10) scores every valid action one step ahead on the mean channel. This
 diagnostic restricts it to (a) hovering with the best gear, (b) the best move with a fixed middle gear,
-and compares both with the full greedy on the fixed evaluation episodes (DESIGN §12). It measures how
+and compares both with the full greedy on the fixed evaluation episodes (MODEL.md §12). It measures how
 much of a policy's throughput needs the UAV to follow its users, which the abstracted state of eq. 22
 (own position, other UAVs, sorted CSI) does not locate.
 

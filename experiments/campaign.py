@@ -1,4 +1,4 @@
-"""The results campaign: every run behind the figures F1–F6 and the claims table T1 (DESIGN §11, §12).
+"""The results campaign: every run behind the figures F1–F6 and the claims table T1 (MODEL.md §11, §12).
 
 ``python -m experiments.campaign --budget paper --seeds 5 -j 2`` trains and evaluates every run of
 :data:`RUNS` that is not finished yet. A run is one (figure, variant, seed) and lives in
@@ -170,13 +170,13 @@ def _f4_specs() -> list[RunSpec]:
 
 
 LR_HIGH = {"learning_rate": 0.01}  # the paper's second learning rate (F1)
-PAPER_CHANNEL = {"channel": "paper"}  # DESIGN §4: the sensitivity row
+PAPER_CHANNEL = {"channel": "paper"}  # MODEL.md §4: the sensitivity row
 USER_OFFSETS = {"observe_user_offsets": True}  # eq. 22 plus where the acting UAV's users are
 NO_FADING = {"fading": False}  # the mean channel: one turn's reward without Rayleigh noise
 ONE_MAP = {"map_seed": 7}  # one street map and debris for every env (destinations still redrawn)
 BANDIT = {"gamma": 0.0}  # the one-step problem: greedy's own objective
 LADDER: dict[str, tuple[str, dict[str, Any], dict[str, Any]]] = {
-    # rung: (what it adds, hyperparameter overrides, env overrides), easiest first (docs/MODEL.md §14)
+    # rung: (what it adds, hyperparameter overrides, env overrides), easiest first (MODEL.md §14)
     "L0": ("γ = 0, no fading, one map", BANDIT, {**NO_FADING, **ONE_MAP}),
     "L1": ("+ fading", BANDIT, ONE_MAP),
     "L2": ("+ γ > 0", {}, ONE_MAP),
@@ -376,14 +376,14 @@ class Budget:
     :param name: ``paper``, ``smoke`` or ``episodes<N>``.
     :param episodes: training episodes per run (paper: 300).
     :param eval_every: episodes between evaluation checkpoints (paper: 10).
-    :param n_eval_episodes: evaluation episodes per checkpoint (DESIGN §12: 20).
+    :param n_eval_episodes: evaluation episodes per checkpoint (MODEL.md §12: 20).
     :param env_kwargs: config overrides of the budget itself (smoke: a 10 s service).
     :param params: hyperparameter overrides per ALGO family (smoke only: so that learning starts at all).
     :param outage_draws: F6 Monte-Carlo draws (geometries).
     :param outage_fading: fading realizations per draw (F6).
     :param smoke_only: restrict the campaign to the runs marked ``smoke``.
     :param eval_set: the episodes every checkpoint plays: ``"evaluation"`` (the reported results,
-        DESIGN §12) or ``"validation"`` (choosing ingredients and hyperparameters: never the
+        MODEL.md §12) or ``"validation"`` (choosing ingredients and hyperparameters: never the
         evaluation episodes), :data:`experiments.evaluation.EVAL_SETS`.
     """
 
@@ -522,7 +522,7 @@ def run_env_kwargs(spec: RunSpec, budget: Budget) -> dict[str, Any]:
 
 
 def turns_per_episode(env_kwargs: Mapping[str, Any]) -> int:
-    """T/Δt time steps × U turns (DESIGN §2)."""
+    """T/Δt time steps × U turns (MODEL.md §2)."""
     from envs.uav_noma.config import ScenarioConfig
 
     cfg = ScenarioConfig.from_mapping(env_kwargs)
@@ -545,7 +545,7 @@ def train_argv(run: Run, budget: Budget, log_folder: Path) -> list[str]:
         "--conf-file", str(Path("zoo_configs") / f"{spec.algo}.yml"),
         "-f", str(log_folder), "--seed", str(run.seed),
         "--n-timesteps", str(budget.episodes * turns),
-        "--eval-freq", "-1",  # evaluation follows, on the fixed evaluation seeds (DESIGN §12)
+        "--eval-freq", "-1",  # evaluation follows, on the fixed evaluation seeds (MODEL.md §12)
         "--save-freq", str(budget.eval_every * turns),
         "--device", "cpu", "--num-threads", "1",
     ]  # fmt: skip

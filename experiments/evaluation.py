@@ -1,4 +1,4 @@
-"""The evaluation protocol of DESIGN §12, for trained checkpoints and scripted policies alike.
+"""The evaluation protocol of MODEL.md §12, for trained checkpoints and scripted policies alike.
 
 Every policy plays the same fixed evaluation episodes: a freshly made env per episode,
 ``env.reset(seed=s)`` for s in :data:`EVAL_SEEDS` (disjoint from the training seeds 0, 1, …),
@@ -28,7 +28,7 @@ from envs.uav_noma.policies import SCRIPTED_POLICIES
 
 ENV_ID = "UAVNoma-v0"
 EVAL_SEEDS: tuple[int, ...] = tuple(range(10_000, 10_020))
-"""The fixed evaluation episodes (DESIGN §12): 20 seeds, disjoint from training seeds 0..9 999."""
+"""The fixed evaluation episodes (MODEL.md §12): 20 seeds, disjoint from training seeds 0..9 999."""
 VALIDATION_SEEDS: tuple[int, ...] = tuple(range(20_000, 20_020))
 """Validation episodes for choosing hyperparameters and ingredients, disjoint from the evaluation
 episodes the results report (tuning never sees :data:`EVAL_SEEDS`)."""

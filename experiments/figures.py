@@ -1,4 +1,4 @@
-"""Figures F1–F6 and the claims table T1 from a campaign's results (DESIGN §11, §12).
+"""Figures F1–F6 and the claims table T1 from a campaign's results (MODEL.md §11, §12).
 
 ``python -m experiments.figures --results results --docs docs`` reads every finished run under
 ``results/`` and writes ``docs/figures/F<n>.png`` with the data behind each plot in ``F<n>.csv``, the
@@ -360,7 +360,7 @@ def _track(trajectory: pd.DataFrame, kind: str, index: int) -> pd.DataFrame:
 
 
 def _street_bands(ax: Any, area_m: float = 1000.0, pitch_m: float = 100.0, width_m: float = 20.0) -> None:
-    for start in np.arange(0.0, area_m, pitch_m):  # DESIGN §3: streets on a 100 m pitch, 20 m wide
+    for start in np.arange(0.0, area_m, pitch_m):  # MODEL.md §3: streets on a 100 m pitch, 20 m wide
         ax.axvspan(start, start + width_m, color="0.93", lw=0, zorder=0)
         ax.axhspan(start, start + width_m, color="0.93", lw=0, zorder=0)
 
@@ -731,7 +731,7 @@ def figure_f6(results: Results, out: Path) -> FigureInfo:
 # ---------------------------------------------------------------------- T1: the claims
 @dataclass(frozen=True)
 class Claim:
-    """One row of T1 (DESIGN §11).
+    """One row of T1 (MODEL.md §11).
 
     :param kind: ``"ratio"`` (relative difference of per-seed means, a vs b), ``"equivalence"`` (no change),
         ``"at_most"`` (a quantity bounded by ``bound``) or ``"slope"`` (F6's outage trend).
@@ -900,9 +900,10 @@ def table_t1(results: Results, out: Path) -> FigureInfo:
     (out / "T1.md").write_text("\n".join(lines) + "\n")
     counts = {k: len(results.get(k)) for c in CLAIMS for k in (c.a, c.b) if k}
     caption = (
-        f"**T1.** The paper's claims (DESIGN §11) against this campaign. Ratios are mean(a)/mean(b) − 1 over "
-        f"training seeds of per-seed values; {stats.INTERVAL_METHOD}, the groups resampled independently "
-        f"(C10: paired by seed; C12: paired over the Monte-Carlo draws). {budget_text(results.budget())}."
+        f"**T1.** The paper's claims (MODEL.md §11) against this campaign. Ratios are mean(a)/mean(b) − 1 "
+        f"over training seeds of per-seed values; {stats.INTERVAL_METHOD}, the groups resampled "
+        f"independently (C10: paired by seed; C12: paired over the Monte-Carlo draws). "
+        f"{budget_text(results.budget())}."
     )
     return FigureInfo("T1", "T1: claims", caption, "T1.md", "T1.csv", counts, {"rows": rows})
 

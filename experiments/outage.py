@@ -1,4 +1,4 @@
-"""F6: worst-user outage of a single-carrier NOMA cluster vs its size (paper Fig. 6, DESIGN §12).
+"""F6: worst-user outage of a single-carrier NOMA cluster vs its size (paper Fig. 6, MODEL.md §12).
 
 The paper's scalability paragraph: one UAV, one carrier, n NOMA users; "the mean outage of the worst
 users increases" with n; error bars = min and max of the mean outage over 1000 Monte-Carlo runs. Its
@@ -8,9 +8,9 @@ text fixes neither the geometry nor the power split, so this module defines one 
 - n users uniform in a disk of radius :data:`CLUSTER_RADIUS_M` round it (a cluster is local: a K-means
   cell of the default scenario spans a few hundred metres); the users of size n are the first n of the
   same draw (common random numbers, so sizes are compared on the same geometry);
-- ``n_fading`` independent Rayleigh block-fading realizations |H|² ~ Exp(1) per link (DESIGN §4);
-- the UAV sends P_max at full level, split geometrically with ratio ρ (DESIGN §6), SIC in ascending
-  equivalent gain (DESIGN §5), no other UAV (a single-carrier, single-cell system: no inter-cell term).
+- ``n_fading`` independent Rayleigh block-fading realizations |H|² ~ Exp(1) per link (MODEL.md §4);
+- the UAV sends P_max at full level, split geometrically with ratio ρ (MODEL.md §6), SIC in ascending
+  equivalent gain (MODEL.md §5), no other UAV (a single-carrier, single-cell system: no inter-cell term).
 
 Worst-user outage of a draw = the fraction of its fading realizations in which the worst user (the
 lowest rate in the cluster) is below R_QoS. The figure plots its mean over draws with min/max bars.

@@ -479,7 +479,7 @@ def _definitions() -> list[str]:
     return [
         "### How T1 is measured",
         "",
-        f"- Evaluation (DESIGN §12): deterministic actions on the same {len(EVAL_SEEDS)} episodes, "
+        f"- Evaluation (MODEL.md §12): deterministic actions on the same {len(EVAL_SEEDS)} episodes, "
         f"`env.reset(seed=s)` for s = {EVAL_SEEDS[0]}…{EVAL_SEEDS[-1]} (training seeds are 0, 1, …); "
         "throughput = Σ_t R(t) of an episode (Mb). A seed's value at a checkpoint is its mean over them.",
         "- *Final throughput* of a seed: the mean of its evaluation points after 5/6 of the budget "
@@ -554,7 +554,7 @@ def write_report(
         "",
         "The paper (Rizvi & Boyle) states its gains in words; its figures are blank in the source. This "
         "report "
-        "reruns every figure with this project's code (DESIGN §12), and tests each stated number (DESIGN "
+        "reruns every figure with this project's code (MODEL.md §12), and tests each stated number (MODEL.md "
         "§11) "
         "with confidence intervals over training seeds. Every variant has the same hyperparameters (the "
         "paper's, "
@@ -570,7 +570,7 @@ def write_report(
         infos["T1"].caption if "T1" in infos else "",
         "",
         t1,
-        'The sensitivity row S1 repeats C7 with `channel="paper"` (DESIGN §4: eq. 3 as printed, which both '
+        'The sensitivity row S1 repeats C7 with `channel="paper"` (MODEL.md §4: eq. 3 as printed, which both '
         "reference codes run). Data: [`figures/T1.csv`](figures/T1.csv).",
         "",
         *_commands("T1", results, budget, seeds, f4_seeds),

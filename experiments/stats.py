@@ -2,7 +2,7 @@
 
 Every interval here is a 95 % percentile bootstrap from ``scipy.stats.bootstrap`` (10 000 resamples,
 fixed generator seed, so a report is reproducible). The resampling unit is the training seed (one
-number per seed: its mean over the fixed evaluation episodes, DESIGN §12); claim ratios resample the
+number per seed: its mean over the fixed evaluation episodes, MODEL.md §12); claim ratios resample the
 two groups of seeds independently (``paired=False``): runs of two variants with the same seed share
 only the seed integer, not a training trajectory, so there is no real pairing to exploit.
 

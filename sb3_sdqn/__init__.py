@@ -1,4 +1,4 @@
-"""sb3_sdqn: shared, action-masked DQN for Stable-Baselines3 (DESIGN §10).
+"""sb3_sdqn: shared, action-masked DQN for Stable-Baselines3 (MODEL.md §10).
 
 Works on any Gymnasium env with a ``Discrete`` action space and a ``Dict`` observation
 ``{"obs": Box, "action_mask": MultiBinary(n_actions)}`` (plus optional keys) that also exposes

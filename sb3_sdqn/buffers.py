@@ -1,6 +1,6 @@
 """Replay buffers that link each agent's OWN consecutive turns in a turn-based multi-agent env.
 
-In a turn-based env (docs/MODEL.md §2: agents act in turns, one env step is one agent's decision)
+In a turn-based env (MODEL.md §2: agents act in turns, one env step is one agent's decision)
 SB3 stores ``(s_k, a_k, r_k, s_{k+1})`` with ``s_{k+1}`` the NEXT agent's view. The buffers here
 turn those into each agent's own transitions ``(s_k, a_k, R = Σ_{j<m} γ^j r_{k+j}, s_{k+m}, γ^m)``,
 linking agent i's turn k to its next turn k + m, and return ``discounts = γ^m`` per sample, which
@@ -108,7 +108,7 @@ class PerAgentReplayBuffer(DictReplayBuffer):
       ``done = 0``, bootstrapping from that agent's own network. The other pending transitions are
       DROPPED: their agent's next view never came, and bootstrapping one agent's value from
       another agent's view would couple the learners again. A truncated episode thus loses up to
-      U − 1 transitions (DESIGN §2: the UAV env ends by termination, not truncation).
+      U − 1 transitions (MODEL.md §2: the UAV env ends by termination, not truncation).
 
     ``shared=True``: ``sample`` draws uniformly from the one buffer of all agents' transitions.
     Otherwise ``sample`` draws from the buffer of an agent that acted since the last training round, newest

@@ -1,6 +1,6 @@
 """MaskedSharedDQN: SB3's DQN with invalid-action masking everywhere it picks or scores an action.
 
-DESIGN §10. One Q-network and one replay buffer shared by every agent of a turn-based env (the
+MODEL.md §10. One Q-network and one replay buffer shared by every agent of a turn-based env (the
 paper's SDQN). Masks are applied in (a) random exploration, warm-up included, (b) greedy selection,
 in collection and in ``predict(..., action_masks=...)``, and (c) the Bellman target's max over the
 next state's valid actions. The env may be any Gymnasium env with a ``Discrete`` action space and a

@@ -1,6 +1,6 @@
 """Q-value heads for a concatenated, block-structured action space: dueling and action branching.
 
-The paper's action space (docs/MODEL.md §6) is the concatenation of one block per cluster size, and
+The paper's action space (MODEL.md §6) is the concatenation of one block per cluster size, and
 each block is a product of two sub-actions, first-major: ``action = offset_b + i · n_second_b + j``
 (for the UAVs: ``i`` the move, ``j`` the power gear). A flat head learns one output per joint action;
 217 outputs each see a sliver of the data while the reward is close to additive in move and gear.

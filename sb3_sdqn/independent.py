@@ -1,4 +1,4 @@
-"""IndependentDQN: the independent-DQN baseline ("dqn" in DESIGN §10).
+"""IndependentDQN: the independent-DQN baseline ("dqn" in MODEL.md §10).
 
 One Q-network and one replay buffer per agent. The env says which agent acts through a
 ``Discrete(n_agents)`` observation key (``"agent"`` by default). At each env step the acting agent's
@@ -7,10 +7,10 @@ network takes the gradient step(s) on a batch from its own buffer only, so the t
 ``target_update_interval`` and exploration). Target networks are synced together.
 
 Independent learners: for agent i the other agents are part of the environment. In a turn-based env
-(DESIGN §2: agents act in turns, one env step is one agent's decision) agent i's transition links its
+(MODEL.md §2: agents act in turns, one env step is one agent's decision) agent i's transition links its
 OWN consecutive turns k and k + m (m = U turns in a round-robin order):
 ``(s_k, a_k, R = Σ_{j<m} γ^j r_{k+j}, s_{k+m}, γ^m)``. Every counter counts turns, so m turns are
-discounted by γ^m (DESIGN §10). ``PerAgentReplayBuffer`` builds these transitions from the
+discounted by γ^m (MODEL.md §10). ``PerAgentReplayBuffer`` builds these transitions from the
 per-turn ones SB3 hands it and returns ``discounts = γ^m`` per sample, which
 ``MaskedSharedDQN._masked_target`` uses instead of γ. The bootstrap ``max Q_target(s_{k+m})`` is
 then agent i's own target network (``s_{k+m}`` is agent i's view, routed by its agent key).

@@ -1,4 +1,4 @@
-"""Small, pure helpers for invalid-action masking (DESIGN §10).
+"""Small, pure helpers for invalid-action masking (MODEL.md §10).
 
 A mask is ``True`` (or non-zero) where an action is valid. Shapes: ``q`` and ``mask`` are
 ``[batch, n_actions]``. Rows with no valid action never produce ``NaN``: the fill is finite and the
@@ -46,7 +46,7 @@ def masked_argmax(q: th.Tensor, mask: th.Tensor | None) -> th.Tensor:
 
 
 def masked_max(q: th.Tensor, mask: th.Tensor | None) -> th.Tensor:
-    """Max of ``q`` over the valid actions of each row (the Bellman target's max, DESIGN §10 (c)).
+    """Max of ``q`` over the valid actions of each row (the Bellman target's max, MODEL.md §10 (c)).
 
     :param q: action values ``[batch, n_actions]``, finite with ``|q| < big / 2`` (4e37 in float32).
     :param mask: validity ``[batch, n_actions]`` (bool or 0/1), or ``None`` for no masking.
@@ -62,7 +62,7 @@ def masked_max(q: th.Tensor, mask: th.Tensor | None) -> th.Tensor:
 def sample_valid(
     rng: np.random.Generator | spaces.Discrete, mask: np.ndarray | None, n_actions: int = 0
 ) -> np.ndarray:
-    """Draw one action per row uniformly among the valid ones (exploration, DESIGN §10 (a)).
+    """Draw one action per row uniformly among the valid ones (exploration, MODEL.md §10 (a)).
 
     Vectorized: a uniform key per action, invalid keys set to −1, argmax per row.
 

@@ -1,4 +1,4 @@
-"""Q-network and policy that read chosen Dict keys and mask greedy actions (DESIGN §10).
+"""Q-network and policy that read chosen Dict keys and mask greedy actions (MODEL.md §10).
 
 The observation is ``Dict({"obs": Box, "action_mask": MultiBinary(n_actions)} [+ other keys])``.
 By default the network reads ``"obs"`` only (the paper's input); other keys (the mask, an agent
@@ -100,7 +100,7 @@ class MaskedQNetwork(QNetwork):
     def _predict(
         self, observation: PyTorchObs, deterministic: bool = True, action_masks: th.Tensor | None = None
     ) -> th.Tensor:
-        """Why: SB3's argmax ranges over all actions; a greedy action must be valid (DESIGN §10 (b))."""
+        """Why: SB3's argmax ranges over all actions; a greedy action must be valid (MODEL.md §10 (b))."""
         return masked_argmax(self(observation), observation_mask(observation, action_masks))
 
 

@@ -3,7 +3,7 @@
 Every flag is rl-zoo3's (``python -m sb3_sdqn.train --help``); this module only
 
 - registers the algorithms (:func:`sb3_sdqn.zoo.register`) before rl-zoo3 builds its ``--algo``
-  choices (so ``python -m rl_zoo3.train --algo sdqn`` cannot work, DESIGN §10);
+  choices (so ``python -m rl_zoo3.train --algo sdqn`` cannot work, MODEL.md §10);
 - swaps in :class:`sb3_sdqn.zoo.ExperimentManager` (rl-zoo3's, with the eval-env, checkpoint and
   resume fixes listed there);
 - accepts ``--trained-agent latest``: the newest complete checkpoint of ``--algo`` on ``--env``

@@ -1,11 +1,11 @@
 """RL-Baselines3-Zoo integration: algorithm names, Optuna samplers, and a patched experiment manager.
 
-DESIGN §10: training goes through rl-zoo3 (eval, checkpoints, TensorBoard, Optuna). rl-zoo3 looks an
+MODEL.md §10: training goes through rl-zoo3 (eval, checkpoints, TensorBoard, Optuna). rl-zoo3 looks an
 algorithm up by name in three module-level dicts (``rl_zoo3.utils.ALGOS``, which ``rl_zoo3.train``,
 ``rl_zoo3.enjoy`` and ``rl_zoo3.exp_manager`` import by reference, and ``rl_zoo3.hyperparams_opt``'s
 ``HYPERPARAMS_SAMPLER`` / ``HYPERPARAMS_CONVERTER``). :func:`register` adds ours to them.
 
-Every experiment of DESIGN §10 is its own name, so its logs land in ``logs/<name>/<env>_<run>``:
+Every experiment of MODEL.md §10 is its own name, so its logs land in ``logs/<name>/<env>_<run>``:
 
 =====================  ===================  =====================================================
 name                   class                what differs (only ``env_kwargs`` in its YAML)
@@ -21,7 +21,7 @@ name                   class                what differs (only ``env_kwargs`` in
 ``sb3dqn``             SB3 DQN              plain DQN, masks ignored (reference; no YAML)
 =====================  ===================  =====================================================
 
-In this project ``dqn`` IS the paper's independent-DQN baseline (DESIGN §10), not SB3's DQN: rl-zoo3's
+In this project ``dqn`` IS the paper's independent-DQN baseline (MODEL.md §10), not SB3's DQN: rl-zoo3's
 ``dqn`` entry is replaced, and SB3's plain DQN stays reachable as ``sb3dqn``.
 """
 
@@ -62,7 +62,7 @@ ALGO_CLASSES: dict[str, type[BaseAlgorithm]] = {
 """Every name this project adds to rl-zoo3's ``ALGOS``."""
 
 NET_WIDTHS = (32, 70, 128, 256)
-"""Hidden-layer widths the DQN sampler tries (70 is the paper's, DESIGN §10)."""
+"""Hidden-layer widths the DQN sampler tries (70 is the paper's, MODEL.md §10)."""
 
 
 # ---------------------------------------------------------------------- Optuna: the DQN family
@@ -83,7 +83,7 @@ def sample_masked_dqn_params(
     """Optuna search space for ``MaskedSharedDQN`` / ``IndependentDQN`` (rl-zoo3 sampler signature).
 
     Samples learning rate, batch size, buffer size, target update interval (turns), exploration
-    fraction, γ (per turn: a time step of U turns is discounted by γ^U, DESIGN §10) and the hidden
+    fraction, γ (per turn: a time step of U turns is discounted by γ^U, MODEL.md §10) and the hidden
     width. The rest (MSE loss, one gradient step per turn, ε 0.9 → 0, ...) stays as in the YAML.
     """
     params = {
@@ -153,7 +153,7 @@ class ExperimentManager(rl_zoo3.exp_manager.ExperimentManager):
        unless ``--eval-env-kwargs`` is given.
     2. ``--save-freq`` checkpoints: rl-zoo3 adds SB3's ``CheckpointCallback`` without the replay
        buffer and with in-place writes; here it is ``AtomicCheckpointCallback`` saving the replay
-       buffer when ``--save-replay-buffer`` is set (resume needs both, DESIGN §10).
+       buffer when ``--save-replay-buffer`` is set (resume needs both, MODEL.md §10).
     3. Resume buffer: ``-i`` loads ``replay_buffer.pkl`` only (the final run's); a checkpoint
        ``<prefix>_<N>_steps.zip`` here also loads its own ``<prefix>_replay_buffer_<N>_steps.pkl``.
     4. Resume counters: rl-zoo3 calls ``learn(n_timesteps)`` with ``reset_num_timesteps=True``, so

@@ -1,4 +1,4 @@
-"""Action table, power gears, masks and moves (DESIGN §2, §6)."""
+"""Action table, power gears, masks and moves (MODEL.md §2, §6)."""
 
 from __future__ import annotations
 

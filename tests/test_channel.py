@@ -1,4 +1,4 @@
-"""Channel model (DESIGN §4): 3GPP TR 36.777 UMi-AV and the paper's eq. 3 variant, noise, fading.
+"""Channel model (MODEL.md §4): 3GPP TR 36.777 UMi-AV and the paper's eq. 3 variant, noise, fading.
 
 Hand computations use f_c = 2 GHz, so 20·log10 f_c = 20·0.30103 = 6.020600 dB, and
 FSPL = 20·log10(40π/3) + 20·log10 d + 6.020600 = 32.441772 + 20·log10 d + 6.020600.

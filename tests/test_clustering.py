@@ -1,4 +1,4 @@
-"""Weighted K-means association with capacity repair (Algorithm 1, DESIGN §9)."""
+"""Weighted K-means association with capacity repair (Algorithm 1, MODEL.md §9)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""UAVNoma-v0: the Gymnasium contract, turn-based semantics (DESIGN §2), variants and invariants."""
+"""UAVNoma-v0: the Gymnasium contract, turn-based semantics (MODEL.md §2), variants and invariants."""
 
 import gymnasium as gym
 import numpy as np

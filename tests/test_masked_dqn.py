@@ -1,4 +1,4 @@
-"""MaskedSharedDQN: masking in exploration, greedy play and the Bellman target (DESIGN §10)."""
+"""MaskedSharedDQN: masking in exploration, greedy play and the Bellman target (MODEL.md §10)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Street map, debris speeds, Dijkstra routes and user motion (DESIGN §3)."""
+"""Street map, debris speeds, Dijkstra routes and user motion (MODEL.md §3)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""NOMA/OMA rates, SIC order and the power split (DESIGN §5, §6).
+"""NOMA/OMA rates, SIC order and the power split (MODEL.md §5, §6).
 
 Hand-computed cases use N = 1 W, B = 1000 Hz and simple gains so every SINR is a fraction.
 """

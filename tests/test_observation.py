@@ -1,4 +1,4 @@
-"""State abstraction (eq. 22, DESIGN §7): own UAV and users first, scaled to [0, 1]."""
+"""State abstraction (eq. 22, MODEL.md §7): own UAV and users first, scaled to [0, 1]."""
 
 import numpy as np
 import pytest

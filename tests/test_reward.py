@@ -1,4 +1,4 @@
-"""Reward eq. 26 and the QoS rule of DESIGN §8; batched candidate scoring against a reference loop."""
+"""Reward eq. 26 and the QoS rule of MODEL.md §8; batched candidate scoring against a reference loop."""
 
 import numpy as np
 import pytest

@@ -114,7 +114,7 @@ def test_own_turn_needs_the_agent_key():
 
 def test_unknown_bootstrap_is_rejected():
     env = make_vec_env(lambda: make_toy_env(n_agents=2), n_envs=1, seed=0)
-    with pytest.raises(ValueError, match="bootstrap='own'.*next_turn.*own_turn"):
+    with pytest.raises(ValueError, match=r"bootstrap='own'.*next_turn.*own_turn"):
         MaskedSharedDQN("MaskedDQNPolicy", env, bootstrap="own")
 
 

@@ -192,7 +192,7 @@ def _enjoy_result(runs: dict, algo: str) -> subprocess.CompletedProcess:
 
 # ---------------------------------------------------------------------- configs and registration
 def test_zoo_configs_are_the_design_experiments():
-    """One YAML per learning experiment of DESIGN §10; each names UAVNoma-v0 and its env_kwargs."""
+    """One YAML per learning experiment of MODEL.md §10; each names UAVNoma-v0 and its env_kwargs."""
     assert sorted(EXPECTED_ENV_KWARGS) == ALGOS
     for algo in ALGOS:
         config = yaml.safe_load((ROOT / "zoo_configs" / f"{algo}.yml").read_text())
@@ -203,7 +203,7 @@ def test_zoo_configs_are_the_design_experiments():
 
 
 def test_sdqn_config_has_the_paper_hyperparameters():
-    """DESIGN §10: 70-ReLU MLP, Adam 1e-3, MSE, buffer 10 000 = learning_starts, batch 128, ..."""
+    """MODEL.md §10: 70-ReLU MLP, Adam 1e-3, MSE, buffer 10 000 = learning_starts, batch 128, ..."""
     hp = yaml.safe_load((ROOT / "zoo_configs" / "sdqn.yml").read_text())[ENV_ID]
     assert hp["policy_kwargs"] == {"net_arch": [70]}  # activation: SB3's DQN default, ReLU
     assert (hp["learning_rate"], hp["loss"], hp["gamma"]) == (1e-3, "mse", 0.99)
@@ -215,7 +215,7 @@ def test_sdqn_config_has_the_paper_hyperparameters():
 
 
 def test_dqn_family_configs_differ_only_by_env_kwargs():
-    """A variant is a config field (DESIGN §1): everything but env_kwargs equals sdqn.yml.
+    """A variant is a config field (MODEL.md §1): everything but env_kwargs equals sdqn.yml.
 
     SDQN+ (beyond the paper) is the exception: its own hyperparameters are the point of it.
     """

@@ -1,4 +1,4 @@
-# MaskablePPO (sb3-contrib) on the same env, as a policy-gradient reference (DESIGN §10).
+# MaskablePPO (sb3-contrib) on the same env, as a policy-gradient reference (MODEL.md §10).
 # sb3_sdqn.ppo.MaskedObsPPO = MaskablePPO whose predict() also masks when rl-zoo3's EvalCallback
 # and enjoy pass no action_masks. MaskablePPO defaults, except: rollouts of 4 whole episodes,
 # the paper's network width for both heads, and the DQN family's budget and γ.

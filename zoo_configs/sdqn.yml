@@ -1,5 +1,5 @@
 # SDQN: one shared, action-masked DQN for all UAVs (the paper's proposal).
-# Hyperparameters: the paper's (DESIGN §10). Every counter counts UAV turns (env steps).
+# Hyperparameters: the paper's (MODEL.md §10). Every counter counts UAV turns (env steps).
 # The DQN-family files differ ONLY by env_kwargs (tests/test_zoo_cli.py checks it).
 UAVNoma-v0:
   n_timesteps: 162000  # 300 episodes × 180 s × 3 UAVs

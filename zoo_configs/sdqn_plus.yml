@@ -1,4 +1,4 @@
-# SDQN+: MaskedSharedDQN with the ingredients that make it learn (docs/MODEL.md §14; beyond the paper).
+# SDQN+: MaskedSharedDQN with the ingredients that make it learn (MODEL.md §14; beyond the paper).
 # Every ingredient is an option that is off in sdqn.yml; docs/RESULTS.md "What makes SDQN learn" has
 # the ladder and the ablation (one ingredient removed at a time). Every counter counts UAV turns.
 UAVNoma-v0:
@@ -6,7 +6,7 @@ UAVNoma-v0:
   policy: MaskedDQNPolicy
   policy_kwargs:
     net_arch: [256, 256]
-    # moves × power gears per cluster-size block (n = 0..4: 1, 3, 9, 9, 9 gears), docs/MODEL.md §6
+    # moves × power gears per cluster-size block (n = 0..4: 1, 3, 9, 9, 9 gears), MODEL.md §6
     action_blocks: [[7, 1], [7, 3], [7, 9], [7, 9], [7, 9]]
     branching: true  # one move head shared by all blocks + a gear head per block, added
     dueling: true  # a value per block + centred advantages

@@ -1,4 +1,4 @@
-"""The concatenated action space: moves × power gears, one block per cluster size (DESIGN §6).
+"""The concatenated action space: moves × power gears, one block per cluster size (MODEL.md §6).
 
 An action is a 3D move and a power gear (total level ℓ, geometric split ratio ρ). The number of gears
 depends on the size n of the UAV's cluster, so the shared network's output is the concatenation of one
@@ -39,7 +39,7 @@ def _check_fractions(name: str, values: Sequence[float]) -> np.ndarray:
 
 
 def power_gears(n_users: int, power_levels: Sequence[float], split_ratios: Sequence[float]) -> np.ndarray:
-    """Power gears of a cluster of ``n_users``: rows (level_fraction ℓ, split_ratio ρ) (DESIGN §6).
+    """Power gears of a cluster of ``n_users``: rows (level_fraction ℓ, split_ratio ρ) (MODEL.md §6).
 
     n = 0: none, shape (0, 2). n = 1: one row per level with ρ = 1 (a single user takes all of ℓ·P_max).
     n ≥ 2: the level-major product levels × ratios.
@@ -90,7 +90,7 @@ class ActionTable:
     def build(
         cls, max_users_per_uav: int, power_levels: Sequence[float], split_ratios: Sequence[float]
     ) -> ActionTable:
-        """Concatenate the blocks n = 0..υ (DESIGN §6).
+        """Concatenate the blocks n = 0..υ (MODEL.md §6).
 
         :param max_users_per_uav: υ ≥ 0. :param power_levels: ℓ ∈ (0, 1]. :param split_ratios: ρ ∈ (0, 1].
         """
@@ -179,7 +179,7 @@ class ActionTable:
 def apply_move(
     xyz_m: np.ndarray, move: np.ndarray | int, step_m: float, lower_m: np.ndarray, upper_m: np.ndarray
 ) -> np.ndarray:
-    """New UAV positions after one move; a move that would leave the box becomes hover (paper, DESIGN §2).
+    """New UAV positions after one move; a move that would leave the box becomes hover (paper, MODEL.md §2).
 
     :param xyz_m: positions (..., 3), m. :param move: (...) int index into :data:`MOVES`, broadcast.
     :param step_m: step length (m). :param lower_m: (3,) box minimum, m. :param upper_m: (3,) box maximum.

@@ -1,6 +1,6 @@
 """Air-to-ground channel: 3GPP TR 36.777 UMi-AV path loss and LoS probability, Rayleigh block fading.
 
-DESIGN.md §4 (paper eqs. 1–5). Every function is vectorized: link arrays have shape (..., U, K) and
+MODEL.md §4 (paper eqs. 1–5). Every function is vectorized: link arrays have shape (..., U, K) and
 leading batch dimensions broadcast (e.g. the 7 candidate positions of one UAV). Piecewise formulas are
 evaluated on every link for every branch and then selected with ``np.where`` (Sionna style), with the
 inputs of each branch made safe first so no branch ever warns.
@@ -16,10 +16,10 @@ Models (``model=``):
     PL_NLoS = max(PL_LoS, 32.4 + (43.2 − 7.6·log10 h)·log10 d + 20·log10 f_c)
     P_LoS   = 1 if r ≤ d1 else d1/r + exp(−r/p1)·(1 − d1/r)
     d1 = max(294.05·log10 h − 432.94, 18),  p1 = 233.98·log10 h − 0.95
-    (the tables state 22.5 m < h ≤ 300 m; DESIGN §4 applies them over the whole [20, 150] m range.)
+    (the tables state 22.5 m < h ≤ 300 m; MODEL.md §4 applies them over the whole [20, 150] m range.)
 ``"paper"`` eq. 1 and eq. 3 as printed (and as both reference codes run): no FSPL floor on PL_LoS,
     P_LoS = min(1, d1/r + exp((d1 − r)/p1)) for r > d1. The slope is 22.25 here too (eq. 1's
-    "22.5" is a typo, DESIGN §4).
+    "22.5" is a typo, MODEL.md §4).
 """
 
 from __future__ import annotations
@@ -59,7 +59,7 @@ def w_to_dbm(p_w: np.ndarray | float) -> np.ndarray | float:
 
 
 def noise_power_w(noise_psd_dbm_per_hz: float, bandwidth_hz: float) -> float:
-    """Thermal noise power N = σ + 10·log10 B (dBm), returned in W (DESIGN §5).
+    """Thermal noise power N = σ + 10·log10 B (dBm), returned in W (MODEL.md §5).
 
     :param noise_psd_dbm_per_hz: σ, noise power spectral density (dBm/Hz).
     :param bandwidth_hz: B (Hz), > 0.
@@ -191,7 +191,7 @@ def expected_path_loss_db(
     :param uav_xyz_m: UAV positions (..., U, 3) in m; z is the altitude h > 0.
     :param user_xy_m: ground user positions (K, 2) in m (or (..., K, 2), broadcast).
     :param carrier_frequency_hz: f_c (Hz).
-    :param model: ``"3gpp"`` or ``"paper"`` (DESIGN §4).
+    :param model: ``"3gpp"`` or ``"paper"`` (MODEL.md §4).
     :return: L (dB), shape (..., U, K).
     """
     _check_model(model)

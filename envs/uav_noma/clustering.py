@@ -1,4 +1,4 @@
-"""UAV–user association: weighted K-means with a capacity repair (paper Algorithm 1, DESIGN §9).
+"""UAV–user association: weighted K-means with a capacity repair (paper Algorithm 1, MODEL.md §9).
 
 The K users (weight 1) and the U UAV positions (weight ``uav_weight``, paper φ_UAV = 2·φ_User) are
 clustered together on xy into U clusters, so a cluster forms around a UAV as well as around its users.

@@ -1,4 +1,4 @@
-"""Scenario configuration: every parameter of the paper's simulation table and of DESIGN.md.
+"""Scenario configuration: every parameter of the paper's simulation table and of docs/MODEL.md.
 
 One frozen dataclass, validated on construction. Quantities are stored in SI units (m, s, Hz, W-derived
 dBm values are kept in dBm because the paper states them so); the field name carries the unit.
@@ -20,19 +20,19 @@ REWARD_SHAPINGS = ("none", "action_mean")
 
 @dataclass(frozen=True)
 class ScenarioConfig:
-    """The UAV-NOMA scenario. Defaults are the paper's Table III and DESIGN.md.
+    """The UAV-NOMA scenario. Defaults are the paper's Table III and docs/MODEL.md.
 
     Build it from keyword arguments (YAML ``env_kwargs`` pass straight through) or with
     :meth:`from_mapping`, which rejects unknown keys and suggests the nearest valid name.
     """
 
-    # --- agents and area (DESIGN §2) ---
+    # --- agents and area (MODEL.md §2) ---
     n_uavs: int = 3
     """U, number of UAVs (aerial base stations)."""
     n_users: int = 6
     """K, number of ground users (rescue teams)."""
     max_users_per_uav: int = 4
-    """υ, cluster capacity; the action table has blocks for cluster sizes 0..υ (DESIGN §6)."""
+    """υ, cluster capacity; the action table has blocks for cluster sizes 0..υ (MODEL.md §6)."""
     area_size_m: float = 1000.0
     """Side of the square service area; x, y ∈ [0, area_size_m] (m)."""
     min_altitude_m: float = 20.0
@@ -40,41 +40,41 @@ class ScenarioConfig:
     max_altitude_m: float = 150.0
     """h_max (m)."""
     uav_init_radius_m: float = 150.0
-    """UAVs start at random xy within this distance of the CCC (m), DESIGN §2."""
+    """UAVs start at random xy within this distance of the CCC (m), MODEL.md §2."""
     uav_init_altitude_m: tuple[float, float] = (75.0, 95.0)
-    """Initial altitude range, uniform (m), DESIGN §2 ("near the mean allowable altitude")."""
+    """Initial altitude range, uniform (m), MODEL.md §2 ("near the mean allowable altitude")."""
     uav_step_m: float = 5.0
     """Distance of one move along one axis per time step (m); paper: UAV speed 5 m/s."""
 
-    # --- time (DESIGN §2) ---
+    # --- time (MODEL.md §2) ---
     duration_s: float = 180.0
     """T, service duration (s); the episode terminates at t = T."""
     step_s: float = 1.0
     """Δt, one time step (s)."""
     recluster_interval_s: float | None = 60.0
-    """T_r (s); ``None`` disables re-clustering (the "no re-clustering" variant, DESIGN §9)."""
+    """T_r (s); ``None`` disables re-clustering (the "no re-clustering" variant, MODEL.md §9)."""
 
-    # --- radio (DESIGN §4, §5) ---
+    # --- radio (MODEL.md §4, §5) ---
     carrier_frequency_hz: float = 2.0e9
     """f_c (Hz)."""
     bandwidth_hz: float = 15.0e3
     """B (Hz)."""
     noise_psd_dbm_per_hz: float = -100.0
-    """σ, AWGN power spectral density (dBm/Hz); noise power = σ + 10·log10 B (DESIGN §5)."""
+    """σ, AWGN power spectral density (dBm/Hz); noise power = σ + 10·log10 B (MODEL.md §5)."""
     max_tx_power_dbm: float = 29.0
     """P_max per UAV (dBm)."""
     qos_rate_bps: float = 150.0
-    """R_QoS (bit/s); paper: 0.15 kb/s (DESIGN §8)."""
+    """R_QoS (bit/s); paper: 0.15 kb/s (MODEL.md §8)."""
     access: str = "noma"
-    """Multiple access: ``"noma"`` (SIC, DESIGN §5) or ``"oma"`` (FDMA baseline)."""
+    """Multiple access: ``"noma"`` (SIC, MODEL.md §5) or ``"oma"`` (FDMA baseline)."""
     channel: str = "3gpp"
-    """Path-loss / LoS model: ``"3gpp"`` (TR 36.777 UMi-AV) or ``"paper"`` (eq. 3 as printed), DESIGN §4."""
+    """Path-loss / LoS model: ``"3gpp"`` (TR 36.777 UMi-AV) or ``"paper"`` (eq. 3 as printed), MODEL.md §4."""
     fading: bool = True
     """Rayleigh block fading, |H|² ~ Exp(1) redrawn every step; ``False`` uses the mean channel."""
     csi_range_db: tuple[float, float] = (-20.0, 60.0)
-    """SNR range (dB) mapped to [0, 1] in the observation's CSI entries (DESIGN §7)."""
+    """SNR range (dB) mapped to [0, 1] in the observation's CSI entries (MODEL.md §7)."""
 
-    # --- actions (DESIGN §6) ---
+    # --- actions (MODEL.md §6) ---
     power_levels: tuple[float, ...] = (1.0, 0.5, 0.25)
     """Total power levels ℓ as fractions of P_max."""
     split_ratios: tuple[float, ...] = (0.25, 0.5, 0.75)
@@ -88,13 +88,13 @@ class ScenarioConfig:
     fixed_altitude_m: float = 100.0
     """Altitude of every UAV in the 2D variant (m)."""
 
-    # --- clustering (DESIGN §9) ---
+    # --- clustering (MODEL.md §9) ---
     equal_clusters: bool = False
     """Equal-cluster mode (mutual-learning benchmark): υ = K/U users per UAV, exactly."""
     cluster_uav_weight: float = 2.0
     """K-means sample weight of a UAV position (users weigh 1)."""
 
-    # --- mobility (DESIGN §3) ---
+    # --- mobility (MODEL.md §3) ---
     max_user_speed_mps: float = 10.0
     """V_max (m/s)."""
     debris_max_fraction: float = 0.7
@@ -112,7 +112,7 @@ class ScenarioConfig:
     map_seed: int | None = None
     """Seed of the street map and debris; ``None``: drawn from the env's first reset seed."""
 
-    # --- reward and observation (DESIGN §7, §8) ---
+    # --- reward and observation (MODEL.md §7, §8) ---
     reward_scale: float = 0.1
     """Reward = reward_scale · R(t)[kb/s] / 2^λ."""
     reward_shaping: str = "none"
@@ -267,12 +267,12 @@ class ScenarioConfig:
 
     @property
     def capacity(self) -> int:
-        """Users per UAV allowed: υ, or K/U in equal-cluster mode (DESIGN §9)."""
+        """Users per UAV allowed: υ, or K/U in equal-cluster mode (MODEL.md §9)."""
         return self.n_users // self.n_uavs if self.equal_clusters else self.max_users_per_uav
 
     @property
     def ccc_xy_m(self) -> tuple[float, float]:
-        """Disaster control centre: the centre of the area (m), DESIGN §2."""
+        """Disaster control centre: the centre of the area (m), MODEL.md §2."""
         return (self.area_size_m / 2, self.area_size_m / 2)
 
     @property
@@ -282,7 +282,7 @@ class ScenarioConfig:
 
     @property
     def noise_power_w(self) -> float:
-        """Noise power N = σ + 10·log10 B, in W (DESIGN §5)."""
+        """Noise power N = σ + 10·log10 B, in W (MODEL.md §5)."""
         return 10 ** ((self.noise_psd_dbm_per_hz + 10 * math.log10(self.bandwidth_hz) - 30) / 10)
 
 

@@ -1,4 +1,4 @@
-"""UAVNoma-v0: the turn-based Gymnasium shell around the UAV-NOMA simulation (DESIGN §2, §7, §8, §10).
+"""UAVNoma-v0: the turn-based Gymnasium shell around the UAV-NOMA simulation (MODEL.md §2, §7, §8, §10).
 
 ## Description
 U UAVs serve K mobile users clustered to them (weighted K-means, §9) with NOMA (§5). One ``step`` is
@@ -146,7 +146,7 @@ class UAVNomaEnv(gym.Env):
         self.table = ActionTable.build(cfg.capacity, cfg.power_levels, cfg.split_ratios)
         altitude = (cfg.fixed_altitude_m, cfg.fixed_altitude_m) if cfg.flight_dims == 2 else None
         z_lo, z_hi = altitude or (cfg.min_altitude_m, cfg.max_altitude_m)
-        # 2D flight: a zero-height box turns up/down into hover (DESIGN §6: "2D" masks up/down).
+        # 2D flight: a zero-height box turns up/down into hover (MODEL.md §6: "2D" masks up/down).
         self._lower_m = np.array([0.0, 0.0, z_lo])
         self._upper_m = np.array([cfg.area_size_m, cfg.area_size_m, z_hi])
         self._ccc = np.array(cfg.ccc_xy_m)
@@ -184,7 +184,7 @@ class UAVNomaEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[dict, dict]:
         super().reset(seed=seed)
         cfg, rng = self.cfg, self.np_random
-        if self._street_map is None:  # drawn once per env (DESIGN §3)
+        if self._street_map is None:  # drawn once per env (MODEL.md §3)
             self._street_map = make_street_map(self._map_rng(seed), cfg)
         if self._destination_cells is None or not cfg.fixed_destinations:
             self._destination_cells = draw_destinations(
@@ -222,11 +222,11 @@ class UAVNomaEnv(gym.Env):
         valid = row >= 0
         uav_gain = self._moved_gain[u]  # [7, K] g_{u,·} at each move's position, fixed within the time step
         if valid:
-            # Score every valid action from the state before the move (the λ rule, DESIGN §8). The executed
+            # Score every valid action from the state before the move (the λ rule, MODEL.md §8). The executed
             # action is one of them, so its rates are a row of the same batch.
             candidates = self._candidate_rates()
             rates = candidates[row]
-        else:  # an invalid index keeps the previous gear (DESIGN §6)
+        else:  # an invalid index keeps the previous gear (MODEL.md §6)
             candidates = None
             rates = self._acting_uav_rates(
                 u, uav_gain[self.table.move[a : a + 1]], self._level[u : u + 1], self._ratio[u : u + 1]
@@ -249,7 +249,7 @@ class UAVNomaEnv(gym.Env):
             "delivered_mb": 0.0,
         }
         terminated = False
-        if u == cfg.n_uavs - 1:  # book R(t), then advance the world by Δt (DESIGN §2)
+        if u == cfg.n_uavs - 1:  # book R(t), then advance the world by Δt (MODEL.md §2)
             delivered = sum_rate * cfg.step_s
             self._throughput_bit += delivered
             info["delivered_mb"] = delivered / 1e6
@@ -465,5 +465,5 @@ class UAVNomaEnv(gym.Env):
 
 
 def _horizontal_moves() -> np.ndarray:
-    """Moves +x, −x, +y, −y and hover (DESIGN §2 order)."""
+    """Moves +x, −x, +y, −y and hover (MODEL.md §2 order)."""
     return np.array([True, True, True, True, False, False, True])

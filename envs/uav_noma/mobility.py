@@ -1,4 +1,4 @@
-"""User mobility: Manhattan street grid with debris, Dijkstra routes from the CCC (DESIGN §3, paper §II-B).
+"""User mobility: Manhattan street grid with debris, Dijkstra routes from the CCC (MODEL.md §3, paper §II-B).
 
 The area is a raster of square cells indexed ``[ix, iy]``; cell ``(ix, iy)`` covers
 ``[ix·c, (ix+1)·c) × [iy·c, (iy+1)·c)`` with c the cell size. The flat index of a cell is ``ix·n + iy``
@@ -41,7 +41,7 @@ def _readonly(array: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)  # eq=False: hash by identity, so a StreetMap can key a cache (render.py)
 class StreetMap:
-    """The street raster, its debris speeds and its routing graph (DESIGN §3).
+    """The street raster, its debris speeds and its routing graph (MODEL.md §3).
 
     :param cell_size_m: side of one square cell (m).
     :param n_cells: n, cells per side; the map covers ``[0, n·cell_size_m]²``.
@@ -101,7 +101,7 @@ class Routes:
 def street_graph(is_street: np.ndarray, speed_mps: np.ndarray, cell_size_m: float) -> csr_array:
     """4-neighbour graph over street cells, edge cost = travel time (s) between the two cell centres.
 
-    Half a cell is crossed at the speed of each cell: cost ``(c/2)/v_a + (c/2)/v_b`` (DESIGN §3,
+    Half a cell is crossed at the speed of each cell: cost ``(c/2)/v_a + (c/2)/v_b`` (MODEL.md §3,
     "distance / speed"). Cells with zero speed (buildings, or V_max = 0) have no edges.
 
     :param is_street: (n, n) bool ``[ix, iy]``.
@@ -128,7 +128,7 @@ def street_graph(is_street: np.ndarray, speed_mps: np.ndarray, cell_size_m: floa
 
 
 def make_street_map(rng: np.random.Generator, cfg: ScenarioConfig | Mapping[str, Any]) -> StreetMap:
-    """Draw the street map and its debris once per env (DESIGN §3).
+    """Draw the street map and its debris once per env (MODEL.md §3).
 
     Uses ``cfg.area_size_m``, ``cell_size_m``, ``street_pitch_m``, ``street_width_m``,
     ``max_user_speed_mps`` and ``debris_max_fraction``.

@@ -1,6 +1,6 @@
-"""NOMA downlink with SIC, the OMA (FDMA) baseline, and the per-gear power split (DESIGN §5, §6).
+"""NOMA downlink with SIC, the OMA (FDMA) baseline, and the per-gear power split (MODEL.md §5, §6).
 
-Paper eqs. 9–16 with DESIGN's corrections: powers multiply gains (P·g, not √P·g), and the residual
+Paper eqs. 9–16 with docs/MODEL.md's corrections: powers multiply gains (P·g, not √P·g), and the residual
 intra-cluster interference at a user is carried by the victim's own gain.
 
 Shapes: ``gain`` is (..., U, K) (linear power gain g = |H|²·10^(−L/10) of every UAV–user link), per-UAV
@@ -8,7 +8,7 @@ quantities are (..., U), per-user quantities (..., K). ``serving`` (K,) holds th
 it is the same for the whole batch. Leading dimensions broadcast, so the candidate actions of one UAV
 are scored in one call (:func:`user_rates_bps`). Powers in W, rates in bit/s.
 
-Decoding order (paper eq. 11, DESIGN §5): ascending equivalent gain G_k = g_{u,k}/(Σ_{s≠u} P^s g_{s,k} + N)
+Decoding order (paper eq. 11, MODEL.md §5): ascending equivalent gain G_k = g_{u,k}/(Σ_{s≠u} P^s g_{s,k} + N)
 inside each cluster; rank 0 is the weakest user, decoded first. A user at rank j cancels every weaker
 user; the stronger users' signals remain as interference. Equal G is broken by user index: the lower
 index counts as weaker (decoded first), so the order is a strict total order and ranks inside a cluster
@@ -217,7 +217,7 @@ def _rates_from_gears(
 def uav_total_power_w(
     level_fraction: np.ndarray, cluster_sizes: np.ndarray, max_power_w: float
 ) -> np.ndarray:
-    """Total transmit power P^u = ℓ_u·P_max of every UAV, 0 W for an empty cluster (DESIGN §6).
+    """Total transmit power P^u = ℓ_u·P_max of every UAV, 0 W for an empty cluster (MODEL.md §6).
 
     :param level_fraction: ℓ_u ∈ [0, 1], shape (..., U).
     :param cluster_sizes: |C_u|, shape (U,).
@@ -259,7 +259,7 @@ def decoding_rank(equivalent_gain: np.ndarray, serving: np.ndarray) -> np.ndarra
 def split_power(
     rank: np.ndarray, serving: np.ndarray, uav_power_w: np.ndarray, split_ratio: np.ndarray
 ) -> np.ndarray:
-    """Geometric NOMA power split: inside C_u, P_k = P^u·ρ^j / Σ_{i<n} ρ^i with j = rank (DESIGN §6).
+    """Geometric NOMA power split: inside C_u, P_k = P^u·ρ^j / Σ_{i<n} ρ^i with j = rank (MODEL.md §6).
 
     More power to weaker users for ρ < 1; a single user gets P^u; Σ_{k∈C_u} P_k = P^u.
 
@@ -304,7 +304,7 @@ def _rates_from_user_power(
 def noma_rates_bps(
     gain: np.ndarray, serving: np.ndarray, user_power_w: np.ndarray, noise_w: float, bandwidth_hz: float
 ) -> np.ndarray:
-    """NOMA rates with SIC in ascending-G order (DESIGN §5), given every user's power.
+    """NOMA rates with SIC in ascending-G order (MODEL.md §5), given every user's power.
 
     SINR_k = P_k g_{u,k} / (g_{u,k}·Σ_{i stronger in C_u} P_i + Σ_{s≠u} P^s g_{s,k} + N); P^s = Σ_{i∈C_s} P_i.
 
@@ -318,7 +318,7 @@ def noma_rates_bps(
 def oma_rates_bps(
     gain: np.ndarray, serving: np.ndarray, user_power_w: np.ndarray, noise_w: float, bandwidth_hz: float
 ) -> np.ndarray:
-    """OMA (FDMA) rates: user k gets B/|C_u| and its power P_k there (DESIGN §5).
+    """OMA (FDMA) rates: user k gets B/|C_u| and its power P_k there (MODEL.md §5).
 
     SINR_k = P_k g_{u,k} / ((Σ_{s≠u} P^s g_{s,k} + N)/|C_u|), R_k = (B/|C_u|)·log2(1 + SINR_k).
     Arguments and return as :func:`noma_rates_bps`.
@@ -389,7 +389,7 @@ def acting_uav_rates_bps(
     """:func:`user_rates_bps` for n variants of one UAV's links and gear, the rest of the network fixed.
 
     Variant i replaces row ``acting_uav`` of ``gain`` by ``uav_gain[i]`` and that UAV's gear by
-    (``uav_level_fraction[i]``, ``uav_split_ratio[i]``): the candidate actions of the acting UAV (DESIGN §8)
+    (``uav_level_fraction[i]``, ``uav_split_ratio[i]``): the candidate actions of the acting UAV (MODEL.md §8)
     or the move it executes. Equal to :func:`user_rates_bps` on the (n, U, K) batch up to float rounding
     (sums are taken in another order), but O(n·K) instead of O(n·U·K): the interference of the other
     UAVs is summed once, and only the acting UAV's term varies.

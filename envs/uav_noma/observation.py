@@ -1,4 +1,4 @@
-"""State abstraction (paper eq. 22, DESIGN §7): the acting UAV's view, own position and users first."""
+"""State abstraction (paper eq. 22, MODEL.md §7): the acting UAV's view, own position and users first."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Scripted reference policies (DESIGN §10) with SB3's ``predict`` signature.
+"""Scripted reference policies (MODEL.md §10) with SB3's ``predict`` signature.
 
 They read the simulator through the env's read-only :class:`~envs.uav_noma.env.SimulatorView`
 (``env.unwrapped.sim``), so they work with ``evaluate_policy`` on a gym env or a ``DummyVecEnv``

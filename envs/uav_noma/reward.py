@@ -1,4 +1,4 @@
-"""Reward (paper eq. 26, DESIGN §8) and the vectorized scoring of one UAV's candidate actions.
+"""Reward (paper eq. 26, MODEL.md §8) and the vectorized scoring of one UAV's candidate actions.
 
 The QoS rule needs to know whether *some* valid action of the acting UAV would have met QoS for every
 user, and the greedy reference picks the best candidate: both score all candidates in one batched call.
@@ -36,7 +36,7 @@ class LinkState:
 
 
 def rates_bps(cfg: ScenarioConfig, links: LinkState) -> np.ndarray:
-    """User rates R_k (bit/s), shape (K,), for the current positions and power gears (DESIGN §5)."""
+    """User rates R_k (bit/s), shape (K,), for the current positions and power gears (MODEL.md §5)."""
     return user_rates_bps(
         cfg.access,
         links.gain,
