@@ -54,6 +54,10 @@ class MaskedSharedDQN(DQN):
         γ^m (one shared network and buffer; :class:`sb3_sdqn.buffers.PerAgentReplayBuffer` with
         ``shared=True``). Needs a ``Discrete(n_agents)`` observation key ``agent_key``.
     :param agent_key: observation key telling which agent acts (``bootstrap="own_turn"``).
+    :param action_gap: α ∈ [0, 1) of advantage learning (Bellemare et al. 2016, "Increasing the action
+        gap"): the target loses ``α · (max_{a valid} Q_target(s, a) − Q_target(s, a_taken))``, which
+        widens the gaps between actions' values by up to 1/(1 − α) and keeps the greedy policy.
+        0 (default): the Bellman target.
 
     Not supported with Dict observations (SB3 limits): ``optimize_memory_usage`` and ``n_steps > 1``.
     A ``VecNormalize`` wrapper must leave the mask alone (``norm_obs_keys=["obs"]``; SB3 refuses
@@ -75,8 +79,11 @@ class MaskedSharedDQN(DQN):
         double_q: bool = False,
         bootstrap: str = "next_turn",
         agent_key: str = "agent",
+        action_gap: float = 0.0,
         **kwargs: Any,
     ) -> None:
+        if isinstance(action_gap, bool) or not (isinstance(action_gap, int | float) and 0 <= action_gap < 1):
+            raise ValueError(f"action_gap={action_gap!r}: must be a number in [0, 1)")
         if loss not in LOSSES:
             raise ValueError(f"loss={loss!r}: must be one of {sorted(LOSSES)}")
         if bootstrap not in BOOTSTRAPS:
@@ -85,6 +92,7 @@ class MaskedSharedDQN(DQN):
         self.double_q = bool(double_q)
         self.bootstrap = bootstrap
         self.agent_key = agent_key
+        self.action_gap = float(action_gap)
         super().__init__(policy, env, *args, **kwargs)
 
     def _setup_model(self) -> None:
@@ -213,7 +221,17 @@ class MaskedSharedDQN(DQN):
             next_q = masked_max(next_q_target, next_mask)  # [batch]
         discounts = getattr(replay_data, "discounts", None)
         discounts = self.gamma if discounts is None else discounts
-        return replay_data.rewards + (1 - replay_data.dones) * discounts * next_q.reshape(-1, 1)
+        target = replay_data.rewards + (1 - replay_data.dones) * discounts * next_q.reshape(-1, 1)
+        if self.action_gap:
+            target = target - self.action_gap * self._action_gap_term(replay_data)
+        return target
+
+    def _action_gap_term(self, replay_data: DictReplayBufferSamples | ReplayBufferSamples) -> th.Tensor:
+        """``max_{a valid in s} Q_target(s, a) − Q_target(s, a_taken)`` ≥ 0, shape ``[batch, 1]``."""
+        obs = replay_data.observations
+        q = self.q_net_target(obs)  # [batch, n_actions]
+        best = masked_max(q, observation_mask(obs)).reshape(-1, 1)  # [batch, 1]
+        return (best - q.gather(1, replay_data.actions.long())).clamp(min=0.0)
 
     def _td_loss(self, replay_data: DictReplayBufferSamples | ReplayBufferSamples) -> th.Tensor:
         """TD loss (``self.loss``) of the taken actions' Q-values against ``_masked_target``."""

@@ -137,3 +137,37 @@ def test_own_turn_learns_and_round_trips_through_a_safe_load(tmp_path):
         q = model.q_net(model.policy.obs_to_tensor(obs)[0])
         q_loaded = loaded.q_net(loaded.policy.obs_to_tensor(obs)[0])
     assert th.isfinite(q).all() and th.allclose(q, q_loaded)
+
+
+# ---------------------------------------------------------------------- advantage learning
+def test_action_gap_subtracts_alpha_times_the_taken_actions_gap_under_the_current_mask():
+    from stable_baselines3.common.type_aliases import DictReplayBufferSamples
+
+    model = MaskedSharedDQN(
+        "MaskedDQNPolicy",
+        make_vec_env(lambda: make_toy_env(), n_envs=1, seed=0),
+        policy_kwargs=dict(net_arch=[4]),
+        gamma=0.5,
+        action_gap=0.75,
+    )
+    set_bias(model.q_net_target.q_net[-1], [9.0, 8.0, 7.0, 4.0, 5.0])  # Q_target, whatever the state
+    obs = {"obs": th.zeros(2, 6), "action_mask": th.tensor(MASKS[[0, 1]])}
+    next_obs = {"obs": th.zeros(2, 6), "action_mask": th.tensor(MASKS[[2, 3]])}
+    batch = DictReplayBufferSamples(
+        observations=obs,
+        actions=th.tensor([[1], [3]]),
+        next_observations=next_obs,
+        dones=th.zeros(2, 1),
+        rewards=th.tensor([[1.0], [2.0]]),
+    )
+    # next max over valid: state 2 {1, 4} → 8, state 3 {0, 2, 4} → 9
+    # gaps under the current mask: state 0 {0, 1}: 9 − 8 = 1; state 1 {2, 3}: 7 − 4 = 3
+    # targets: 1 + 0.5·8 − 0.75·1 = 4.25; 2 + 0.5·9 − 0.75·3 = 4.25
+    assert model._masked_target(batch).flatten().tolist() == [4.25, 4.25]
+
+
+@pytest.mark.parametrize("alpha", [-0.1, 1.0, True])
+def test_bad_action_gap_is_rejected(alpha):
+    env = make_vec_env(lambda: make_toy_env(), n_envs=1, seed=0)
+    with pytest.raises(ValueError, match=r"action_gap=.*\[0, 1\)"):
+        MaskedSharedDQN("MaskedDQNPolicy", env, action_gap=alpha)
