@@ -87,6 +87,35 @@ def test_mask_is_the_acting_uavs_block_and_matches_action_masks():
         obs, *_ = env.step(int(np.flatnonzero(mask)[0]))
 
 
+def test_action_masks_and_step_before_reset_say_call_reset_first():
+    """Before the first reset no UAV acts: a clear ResetNeeded, not an AttributeError on a private field."""
+    from sb3_contrib.common.maskable.utils import get_action_masks
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    env = UAVNomaEnv(**SHORT)
+    with pytest.raises(gym.error.ResetNeeded, match=r"action_masks\(\) was called before reset\(\)"):
+        env.action_masks()
+    with pytest.raises(gym.error.ResetNeeded, match=r"step\(\) was called before reset\(\)"):
+        env.step(0)
+    venv = DummyVecEnv([lambda: gym.make("UAVNoma-v0", **SHORT)])
+    with pytest.raises(gym.error.ResetNeeded, match="call reset"):
+        get_action_masks(venv)
+    venv.reset()
+    assert get_action_masks(venv).shape == (1, env.action_space.n)
+    env.reset(seed=0)
+    assert env.action_masks().any()
+
+
+def test_episode_length_is_the_number_of_turns_until_terminated():
+    env = UAVNomaEnv(n_uavs=2, n_users=4, duration_s=4.0, step_s=2.0)
+    assert env.episode_length == (4 // 2) * 2
+    env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    ends = [env.step(random_valid_action(env, rng))[2] for _ in range(env.episode_length)]
+    assert ends == [False] * (env.episode_length - 1) + [True]
+    assert gym.make("UAVNoma-v0", n_uavs=4, n_users=8).unwrapped.episode_length == 180 * 4
+
+
 def test_invalid_action_without_masking_moves_keeps_gear_and_is_penalized():
     env = UAVNomaEnv(action_masking=False, fading=False)
     env.reset(seed=1)

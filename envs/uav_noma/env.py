@@ -179,6 +179,7 @@ class UAVNomaEnv(gym.Env):
         self._destination_cells: np.ndarray | None = None
         self._step_index = 0
         self._turn = 0
+        self._turn_actions: _TurnActions | None = None  # set by reset()
 
     # ------------------------------------------------------------------ gym API
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[dict, dict]:
@@ -217,7 +218,7 @@ class UAVNomaEnv(gym.Env):
         a = int(action)
         if not 0 <= a < self.table.n_actions:
             raise ValueError(f"action={action!r} is invalid: expected an int in [0, {self.table.n_actions})")
-        u, turn = self._turn, self._turn_actions
+        u, turn = self._turn, self._require_reset("step")
         row = int(turn.row_of[a])
         valid = row >= 0
         uav_gain = self._moved_gain[u]  # [7, K] g_{u,·} at each move's position, fixed within the time step
@@ -266,8 +267,17 @@ class UAVNomaEnv(gym.Env):
         return self._observation(), r, terminated, False, info
 
     def action_masks(self) -> np.ndarray:
-        """Mask of the acting UAV's actions (sb3-contrib protocol), shape (A,), bool."""
+        """Mask of the acting UAV's actions (sb3-contrib protocol), shape (A,), bool, read-only.
+
+        :raises gymnasium.error.ResetNeeded: before the first ``reset()`` (no UAV is acting yet).
+        """
+        self._require_reset("action_masks")
         return self._exposed_mask()
+
+    @property
+    def episode_length(self) -> int:
+        """Env steps (turns) in every episode: T/Δt time steps × U UAVs (DESIGN §2)."""
+        return self.cfg.n_steps * self.cfg.n_uavs
 
     def render(self) -> np.ndarray | None:
         if self.render_mode != "rgb_array":
@@ -425,6 +435,14 @@ class UAVNomaEnv(gym.Env):
         self._turn_actions = _TurnActions.of(
             self.table, self.table.block_masks[n] & moves_ok[self.table.move]
         )
+
+    def _require_reset(self, method: str) -> _TurnActions:
+        """The acting UAV's decoded actions; ``ResetNeeded`` (not an AttributeError) before ``reset()``."""
+        if self._turn_actions is None:
+            raise gym.error.ResetNeeded(
+                f"UAVNomaEnv.{method}() was called before reset(): call reset() first"
+            )
+        return self._turn_actions
 
     def _true_mask(self) -> np.ndarray:
         """The acting UAV's block, minus disallowed moves (out-of-box option, 2D); read-only."""
