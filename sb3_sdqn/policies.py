@@ -180,9 +180,8 @@ class MaskedDQNPolicy(DQNPolicy):
             return super().predict(observation, state, episode_start, deterministic)
         self.set_training_mode(False)
         obs_tensor, vectorized_env = self.obs_to_tensor(observation)
-        masks = th.as_tensor(np.asarray(action_masks), device=self.device).reshape(
-            -1, int(self.action_space.n)
-        )
+        # np.array copies: an env's mask is often a read-only view, which torch.as_tensor warns about
+        masks = th.as_tensor(np.array(action_masks), device=self.device).reshape(-1, int(self.action_space.n))
         with th.no_grad():
             actions = self._predict(obs_tensor, deterministic=deterministic, action_masks=masks)
         actions = actions.cpu().numpy().reshape(-1)

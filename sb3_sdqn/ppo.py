@@ -14,7 +14,8 @@ class MaskedObsPPO(MaskablePPO):
     Why: training is masked (MaskablePPO asks the env's ``action_masks()``), but rl-zoo3's
     ``EvalCallback`` (via ``evaluate_policy``) and ``enjoy`` call ``model.predict(obs)`` without
     ``action_masks``, so plain MaskablePPO would be evaluated on unmasked actions. An explicit
-    ``action_masks`` argument still takes precedence. Everything else is MaskablePPO's.
+    ``action_masks`` argument still takes precedence (copied, so a read-only mask such as
+    ``env.unwrapped.action_masks()`` raises no torch warning). Everything else is MaskablePPO's.
     """
 
     def predict(  # type: ignore[override]
@@ -27,4 +28,6 @@ class MaskedObsPPO(MaskablePPO):
     ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
         if action_masks is None and isinstance(observation, dict):
             action_masks = observation.get(MASK_KEY)
+        if action_masks is not None:  # a copy: an env's mask is often read-only, which torch warns about
+            action_masks = np.array(action_masks)
         return super().predict(observation, state, episode_start, deterministic, action_masks=action_masks)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -259,6 +260,35 @@ def test_predict_action_masks_override_the_observation_mask():
         model.exploration_rate = rate
         action, _ = model.predict(batch, deterministic=False, action_masks=masks)
         assert action.tolist() == [2, 3, 4]
+
+
+@pytest.mark.parametrize("algo", ["sdqn", "maskppo"])
+@pytest.mark.parametrize("deterministic", [True, False])
+def test_predict_with_a_read_only_mask_raises_no_warning(algo, deterministic):
+    """``predict(obs, action_masks=env.unwrapped.action_masks())``: the env's mask is a read-only view."""
+    from sb3_sdqn.ppo import MaskedObsPPO
+
+    env = ToyMaskedEnv()
+    obs, _ = env.reset()
+    only_3 = np.array([0, 0, 0, 1, 0], dtype=bool)
+    only_3.flags.writeable = False
+    if algo == "sdqn":
+        model = make_model()
+        model.exploration_rate = 0.0 if deterministic else 1.0
+    else:
+        model = MaskedObsPPO("MultiInputPolicy", make_vec(), n_steps=32, batch_size=16, seed=0)
+    warn_always = th.is_warn_always_enabled()
+    th.set_warn_always(True)  # torch gives this warning once per process: make it show every time
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")  # torch's "NumPy array is not writable" UserWarning would raise
+            actions = {
+                int(model.predict(obs, deterministic=deterministic, action_masks=only_3)[0]) for _ in range(5)
+            }
+    finally:
+        th.set_warn_always(warn_always)
+    assert actions == {3}
+    assert not only_3.flags.writeable  # the caller's array is left as it was
 
 
 @pytest.mark.parametrize("state", range(N_STATES))
