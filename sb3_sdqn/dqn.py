@@ -40,6 +40,22 @@ LOSSES = {"mse": functional.mse_loss, "huber": functional.smooth_l1_loss}
 BOOTSTRAPS = ("next_turn", "own_turn")
 
 
+def warn_if_no_gradient_step(total_timesteps: int, learning_starts: int) -> None:
+    """Warn when training ends (``num_timesteps = total_timesteps``) before a gradient step can be taken.
+
+    SB3 trains only once ``num_timesteps > learning_starts``; a shorter run just fills the replay
+    buffer with random warm-up actions and saves an untrained network.
+    """
+    if total_timesteps <= learning_starts:
+        warnings.warn(
+            f"n_timesteps={total_timesteps} <= learning_starts={learning_starts}: this run takes no "
+            "gradient step (it only collects random warm-up turns); train longer (--n-timesteps, "
+            "N_TIMESTEPS, learn(total_timesteps)) or lower learning_starts",
+            UserWarning,
+            stacklevel=3,
+        )
+
+
 class MaskedSharedDQN(DQN):
     """Shared, action-masked DQN (SDQN).
 
@@ -136,13 +152,15 @@ class MaskedSharedDQN(DQN):
         tb_log_name: str = "run",
         progress_bar: bool = False,
     ) -> tuple[int, BaseCallback]:
-        """Why: when SB3 resets the env here, pending own-turn transitions would link to the new episode."""
+        """Why: when SB3 resets the env here, pending own-turn transitions would link to the new episode;
+        and a run that ends before ``learning_starts`` (SB3 then trains nothing, silently) must say so."""
         env_reset = reset_num_timesteps or self._last_obs is None  # SB3's condition for env.reset()
         result = super()._setup_learn(
             total_timesteps, callback, reset_num_timesteps, tb_log_name, progress_bar
         )
         if env_reset and isinstance(self.replay_buffer, PerAgentReplayBuffer):
             self.replay_buffer.drop_pending()
+        warn_if_no_gradient_step(result[0], self.learning_starts)
         return result
 
     def _sample_action(

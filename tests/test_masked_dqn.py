@@ -386,3 +386,21 @@ def test_learn_names_the_tensorboard_run(tmp_path):
     model = make_model(tensorboard_log=str(tmp_path))
     model.learn(10)
     assert (tmp_path / "MaskedSharedDQN_1").is_dir()
+
+
+@pytest.mark.parametrize("cls", ["MaskedSharedDQN", "IndependentDQN"])
+def test_learn_warns_when_it_ends_before_learning_starts(cls):
+    """``learn(3000)`` with ``learning_starts=10_000`` takes no gradient step: say so, with both numbers."""
+    from sb3_sdqn import IndependentDQN
+
+    algo = {"MaskedSharedDQN": MaskedSharedDQN, "IndependentDQN": IndependentDQN}[cls]
+    env = make_vec(n_agents=2) if algo is IndependentDQN else None
+    model = make_model(algo, env=env, learning_starts=60)
+    with pytest.warns(UserWarning, match=r"n_timesteps=60 <= learning_starts=60: this run takes no gradient"):
+        model.learn(60)
+    assert model._n_updates == 0
+    # the total counts: 60 more turns on top of 60 reach step 120 > 60, so no warning
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", UserWarning)
+        model.learn(60, reset_num_timesteps=False)
+    assert model._n_updates > 0

@@ -285,6 +285,15 @@ def test_cli_rejects_unknown_algo_listing_ours(monkeypatch: pytest.MonkeyPatch, 
     assert "invalid choice: 'nope'" in err and all(f"'{algo}'" in err for algo in ALGOS)
 
 
+def test_train_warns_on_the_cli_when_the_budget_ends_before_learning_starts(tmp_path: Path):
+    """`make train ALGO=sdqn N_TIMESTEPS=3000` would end before the YAML's learning_starts=10 000."""
+    config = ["--conf-file", "zoo_configs/sdqn.yml", "-f", str(tmp_path), "--eval-freq", "-1"]
+    result = _run(_zoo("sb3_sdqn.train", "sdqn", tmp_path, *config, "-n", "30", "--seed", "0"))
+    _check(result)
+    assert "n_timesteps=30 <= learning_starts=10000: this run takes no gradient step" in result.stderr
+    assert (_run_dir(tmp_path, "sdqn") / f"{ENV_ID}.zip").is_file()  # the run itself still completes
+
+
 # ---------------------------------------------------------------------- training runs
 @pytest.mark.parametrize("algo", ALGOS)
 def test_train_writes_model_and_tensorboard_metrics(runs: dict, algo: str):
