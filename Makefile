@@ -39,9 +39,10 @@ ARGS ?=
 UNSAFE_LOAD ?=
 # soak: random valid turns over hypothesis-generated configs, every env invariant checked per turn.
 SOAK_TURNS ?= 1000000
-# enjoy: run id (0 = latest), turns to play (540 = one episode), optional GIF.
+# enjoy: run id (0 = latest), turns to play (empty: one episode of the run's own config, 180 s × U turns),
+# optional GIF.
 EXP_ID ?= 0
-ENJOY_STEPS ?= 540
+ENJOY_STEPS ?=
 ANIMATION ?=
 # tune: several processes or machines given the same STORAGE join one study per ALGO.
 STORAGE ?= sqlite:///$(LOG_DIR)/optuna.db
@@ -103,7 +104,8 @@ tensorboard: $(VENV_STAMP) ## serve TensorBoard on TB_DIR
 
 enjoy: $(VENV_STAMP) ## play ALGO's latest run, print its throughput (ANIMATION=out.gif records a GIF)
 	$(PY) -m sb3_sdqn.enjoy $(ZOO_ARGS) --folder $(LOG_DIR) --exp-id $(EXP_ID) \
-		--n-timesteps $(ENJOY_STEPS) --deterministic $(if $(ANIMATION),--animation $(ANIMATION)) $(ARGS)
+		$(if $(ENJOY_STEPS),--n-timesteps $(ENJOY_STEPS)) --deterministic $(if $(ANIMATION),--animation $(ANIMATION)) \
+		$(ARGS)
 
 tune: $(VENV_STAMP) ## Optuna search for ALGO, study "<ALGO>_<ENV_ID>" in STORAGE
 	mkdir -p $(LOG_DIR)

@@ -1,8 +1,10 @@
 """``python -m sb3_sdqn.enjoy``: rl-zoo3's ``enjoy`` with this project's algorithms registered.
 
 On top of rl-zoo3's flags (``--help``) it prints each episode's sums of the ``info`` keys that the
-run's ``EpisodeInfoReporter`` env wrapper names (for UAVNoma-v0: ``Episode throughput_mb: ...``),
-and takes one flag of its own:
+run's ``EpisodeInfoReporter`` env wrapper names (for UAVNoma-v0: ``Episode throughput_mb: ...``).
+Without ``-n/--n-timesteps`` it plays one whole episode of the run's own env config (the env's
+``episode_length``, e.g. 180 s × U UAVs turns for UAVNoma-v0, or its ``max_episode_steps``) instead
+of rl-zoo3's 1000 steps. It takes one flag of its own:
 
 ``--animation PATH.gif``
     record the first episode (or the part played, if ``-n`` ends it early) as a GIF; the env is made
@@ -22,7 +24,7 @@ model's action space is the env's, the animation folder); bad input is one line 
 ``--no-render`` is always passed (rl-zoo3 would otherwise open a "human" window). Example::
 
     python -m sb3_sdqn.enjoy --algo sdqn --env UAVNoma-v0 --gym-packages envs -f logs \\
-        -n 540 --deterministic --animation sdqn.gif
+        --deterministic --animation sdqn.gif
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import rl_zoo3.enjoy
 import rl_zoo3.utils
@@ -66,8 +69,23 @@ def enjoy_args(argv: Sequence[str]) -> tuple[list[str], str | None]:
     return rest, known.animation
 
 
-def preflight(argv: Sequence[str], animation: str | None, unsafe: bool) -> None:
-    """Check an ``enjoy`` run's inputs (after :func:`register`); raise :class:`CLIError`."""
+def episode_steps(env: Any) -> int | None:
+    """Steps in one episode of ``env`` (a ``gymnasium.make`` env), or None when the env does not say.
+
+    The env's own ``episode_length`` (episodes of a fixed length, as UAVNoma-v0's), else the
+    registered ``max_episode_steps`` (an upper bound: the episode may end earlier).
+    """
+    length = getattr(env.unwrapped, "episode_length", None)
+    if length is None and env.spec is not None:
+        length = env.spec.max_episode_steps
+    return None if length is None else int(length)
+
+
+def preflight(argv: Sequence[str], animation: str | None, unsafe: bool) -> int | None:
+    """Check an ``enjoy`` run's inputs (after :func:`register`); raise :class:`CLIError`.
+
+    :returns: the steps in one episode of the run's env (:func:`episode_steps`), or None.
+    """
     parser = _Parser(add_help=False, allow_abbrev=False)
     parser.add_argument("--algo", default="ppo")
     parser.add_argument("--env", default="CartPole-v1")
@@ -115,6 +133,7 @@ def preflight(argv: Sequence[str], animation: str | None, unsafe: bool) -> None:
     env = cli_checks.make_env(args.env, env_kwargs)
     try:
         cli_checks.check_trained_agent(model_path, _allow_listed(algo_class), env, unsafe)
+        steps = episode_steps(env)
     finally:
         env.close()
     if animation is not None:
@@ -123,6 +142,7 @@ def preflight(argv: Sequence[str], animation: str | None, unsafe: bool) -> None:
         cli_checks.check_writable_folder("--animation", Path(animation).parent)
     if args.reward_log:
         cli_checks.check_writable_folder("--reward-log", args.reward_log)
+    return steps
 
 
 def _enjoy(argv: list[str]) -> None:
@@ -135,7 +155,10 @@ def _enjoy(argv: list[str]) -> None:
             "(SB3's unpickling load, for trusted files); rl-zoo3's flags follow.\n"
         )
     else:
-        preflight(args, animation, unsafe)
+        steps = preflight(args, animation, unsafe)
+        if steps is not None and not {"-n", "--n-timesteps"} & set(args):
+            print(f"Playing one episode: {steps} steps (-n/--n-timesteps to change)")
+            args = [*args, "--n-timesteps", str(steps)]
     os.environ[REPORT_ENV_VAR] = "1"
     if animation is not None:
         os.environ[ANIMATION_ENV_VAR] = animation

@@ -158,7 +158,7 @@ def runs(tmp_path_factory: pytest.TempPathFactory) -> dict:
         "make": (
             _make("train", *make_vars, *first, tiny_args),
             _make("train", *make_vars, *resume, tiny_args),
-            _make("enjoy", *make_vars, f"ENJOY_STEPS={EPISODE}"),
+            _make("enjoy", *make_vars),  # ENJOY_STEPS unset: one episode of the run's config
         ),
         "tune": (_zoo("sb3_sdqn.tune", "sdqn", logs, *tune, "--storage", storage, *_tiny_params("sdqn")),),
     }
@@ -171,6 +171,8 @@ def runs(tmp_path_factory: pytest.TempPathFactory) -> dict:
         train = _zoo("sb3_sdqn.train", algo, logs, *config, "-f", str(logs), *budget)
         play = _zoo("sb3_sdqn.enjoy", algo, logs, "-n", str(EPISODE), "--deterministic")
         jobs[algo] = (train, play) if algo in ENJOY_ALGOS else (train,)
+    # mutual's episodes are 60 s × 3 UAVs = 180 turns (CLI_ENV_KWARGS): enjoy's default plays one of them
+    jobs["mutual"] += (_zoo("sb3_sdqn.enjoy", "mutual", logs, "--deterministic"),)
     gif = base / "dqn.gif"
     jobs["dqn"] += (_zoo("sb3_sdqn.enjoy", "dqn", logs, "-n", str(ANIMATION_TURNS), "--animation", str(gif)),)
     order = sorted(jobs, key=lambda name: -len(jobs[name]))  # longest chains first
@@ -332,6 +334,28 @@ def test_enjoy_plays_the_saved_model_and_prints_throughput(runs: dict, algo: str
     values = [float(v) for v in THROUGHPUT.findall(out)]
     assert len(values) == 1 and values[0] > 0  # one full episode played
     assert "Episode Length 540" in out
+    if algo == MAKE_ALGO:  # `make enjoy` without ENJOY_STEPS
+        assert "Playing one episode: 540 steps" in out
+
+
+def test_enjoy_default_plays_one_episode_of_the_runs_own_config(runs: dict):
+    """No -n: the episode length comes from the run's env (mutual: duration_s=60 → 60 × 3 turns)."""
+    chain = runs["results"]["mutual"]
+    assert len(chain) == 2, "mutual's training failed"
+    out = _check(chain[1])
+    assert "Playing one episode: 180 steps" in out
+    assert len(THROUGHPUT.findall(out)) == 1 and "Episode Length 180" in out
+
+
+def test_episode_steps_reads_the_envs_own_length():
+    from sb3_sdqn.enjoy import episode_steps
+
+    assert episode_steps(gym.make(ENV_ID, n_uavs=4, n_users=8)) == 180 * 4  # 720, not the Makefile's old 540
+    assert episode_steps(gym.make(ENV_ID, duration_s=10.0, step_s=0.5)) == 20 * 3
+    assert episode_steps(gym.make("CartPole-v1")) == 500  # the registered max_episode_steps
+    from toy_envs import ToyMaskedEnv
+
+    assert episode_steps(ToyMaskedEnv()) is None  # neither: enjoy keeps rl-zoo3's -n default
 
 
 def test_make_train_writes_every_artifact(runs: dict):
