@@ -42,7 +42,7 @@ import rl_zoo3.enjoy
 import rl_zoo3.utils
 from huggingface_sb3 import EnvironmentName
 
-from sb3_sdqn import cli_checks
+from sb3_sdqn import cli_checks, threads
 from sb3_sdqn.cli_checks import CLIError
 from sb3_sdqn.train import UNSAFE_FLAG, _allow_listed, _Parser, _store_dict, check_algo_and_env
 from sb3_sdqn.wrappers import ANIMATION_ENV_VAR, REPORT_ENV_VAR
@@ -170,7 +170,8 @@ def _enjoy(argv: list[str]) -> None:
 def main(argv: Sequence[str] | None = None) -> None:
     """Check the inputs, register, then run ``rl_zoo3.enjoy.enjoy()`` on ``argv`` (default: argv[1:])."""
     args = list(sys.argv[1:] if argv is None else argv)
-    cli_checks.run_cli(PROG, lambda: _enjoy(args))
+    with threads.set_by_cli():  # rl-zoo3 sets torch's thread count from --num-threads: models keep it
+        cli_checks.run_cli(PROG, lambda: _enjoy(args))
 
 
 if __name__ == "__main__":

@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from sb3_contrib import MaskablePPO
 
 from sb3_sdqn.policies import MASK_KEY
+from sb3_sdqn.threads import apply_num_threads, check_num_threads
 
 
 class MaskedObsPPO(MaskablePPO):
@@ -16,7 +19,27 @@ class MaskedObsPPO(MaskablePPO):
     ``action_masks``, so plain MaskablePPO would be evaluated on unmasked actions. An explicit
     ``action_masks`` argument still takes precedence (copied, so a read-only mask such as
     ``env.unwrapped.action_masks()`` raises no torch warning). Everything else is MaskablePPO's.
+
+    Takes every argument of MaskablePPO, plus:
+
+    :param num_threads: torch CPU threads, as ``MaskedSharedDQN``'s (:mod:`sb3_sdqn.threads`):
+        ``None`` (default) is one thread on a CPU device, ``n`` sets n, ``-1`` leaves torch's setting.
     """
+
+    def __init__(
+        self, policy: Any, env: Any, *args: Any, num_threads: int | None = None, **kwargs: Any
+    ) -> None:
+        self.num_threads = check_num_threads(num_threads)
+        super().__init__(policy, env, *args, **kwargs)
+
+    def _setup_model(self) -> None:
+        """Why: apply ``num_threads`` when the model is built or loaded."""
+        apply_num_threads(self.num_threads, self.device)
+        super()._setup_model()
+
+    def _excluded_save_params(self) -> list[str]:
+        """Why: the thread count belongs to the machine, not the model (a load applies its own)."""
+        return [*super()._excluded_save_params(), "num_threads"]
 
     def predict(  # type: ignore[override]
         self,

@@ -35,7 +35,7 @@ from typing import Any
 import rl_zoo3.train
 import rl_zoo3.utils
 
-from sb3_sdqn import cli_checks
+from sb3_sdqn import cli_checks, threads
 from sb3_sdqn.cli_checks import CLIError
 from sb3_sdqn.zoo import ExperimentManager, latest_run_checkpoint, register
 
@@ -197,7 +197,8 @@ def _train(argv: list[str]) -> None:
 def main(argv: Sequence[str] | None = None) -> None:
     """Check the inputs, register, then run ``rl_zoo3.train.train()`` on ``argv`` (default: argv[1:])."""
     args = list(sys.argv[1:] if argv is None else argv)
-    cli_checks.run_cli(PROG, lambda: _train(args))
+    with threads.set_by_cli():  # rl-zoo3 sets torch's thread count from --num-threads: models keep it
+        cli_checks.run_cli(PROG, lambda: _train(args))
 
 
 if __name__ == "__main__":
