@@ -23,7 +23,7 @@ the invalid-action path is soaked too). Run ``make soak`` (10⁶ turns) or::
 
 It prints ``soak: <turns> turns, <configs> configs, <episodes> episodes, <checks> checks, 0 failures``
 and the per-invariant counts; on a violation hypothesis shrinks the config, prints it, and the exit
-code is 1.
+code is 1. A progress bar (turns done of all, rate, ETA) goes to stderr; ``--no-progress`` hides it.
 """
 
 from __future__ import annotations
@@ -41,6 +41,7 @@ import gymnasium as gym
 import numpy as np
 from hypothesis import HealthCheck, given, seed, settings
 from hypothesis import strategies as st
+from tqdm import tqdm
 
 import envs  # noqa: F401  (registers UAVNoma-v0)
 from envs.uav_noma.config import ScenarioConfig
@@ -242,15 +243,18 @@ def soak_config(config: dict, env_seed: int, turns: int, counts: Counts) -> None
     env.close()
 
 
-def run(turns: int, turns_per_config: int = 2_000, seed_value: int = 0) -> Counts:
+def run(turns: int, turns_per_config: int = 2_000, seed_value: int = 0, progress: bool = False) -> Counts:
     """Soak ``turns`` turns over ``ceil(turns / turns_per_config)`` hypothesis-generated configs.
 
+    :param progress: show a progress bar on stderr (turns done of ``turns``, rate, ETA; one update
+        per config).
     :raises InvariantError: on the first violation (after hypothesis has shrunk the config).
     """
     if turns < 1 or turns_per_config < 1:
         raise ValueError(f"turns={turns}, turns_per_config={turns_per_config}: expected integers ≥ 1")
     counts = Counts()
     n_configs = math.ceil(turns / turns_per_config)
+    bar = tqdm(total=turns, desc="soak", unit="turn", file=sys.stderr, disable=not progress)
 
     @seed(seed_value)
     @settings(
@@ -265,16 +269,18 @@ def run(turns: int, turns_per_config: int = 2_000, seed_value: int = 0) -> Count
         left = turns - counts.turns
         if left > 0:
             soak_config(config, env_seed, min(turns_per_config, left), counts)
+            bar.update(counts.turns - bar.n)
 
     def count(message, category, filename, lineno, file=None, line=None) -> None:
         counts.warnings[f"{category.__name__}: {message} ({filename.rsplit('/', 1)[-1]}:{lineno})"] += 1
 
-    with warnings.catch_warnings():
+    with warnings.catch_warnings(), bar:
         warnings.simplefilter("always")
         warnings.showwarning = count  # counted and reported, not printed thousands of times
         soak_one()
         while counts.turns < turns:  # only if hypothesis ran fewer examples than asked
             soak_config({}, counts.configs, min(turns_per_config, turns - counts.turns), counts)
+            bar.update(counts.turns - bar.n)
     return counts
 
 
@@ -283,10 +289,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--turns", type=int, default=1_000_000, help="turns to play in all (default 10⁶)")
     parser.add_argument("--turns-per-config", type=int, default=2_000, help="turns per generated config")
     parser.add_argument("--seed", type=int, default=0, help="hypothesis seed (the configs drawn)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     args = parser.parse_args(argv)
     start = time.perf_counter()
     try:
-        counts = run(args.turns, args.turns_per_config, args.seed)
+        counts = run(args.turns, args.turns_per_config, args.seed, progress=not args.no_progress)
     except InvariantError as e:
         print(f"soak: FAILED: {e}", file=sys.stderr)
         return 1

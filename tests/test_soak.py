@@ -6,6 +6,7 @@
 from __future__ import annotations
 
 import importlib.util
+import re
 import sys
 from pathlib import Path
 
@@ -118,6 +119,19 @@ def test_a_negative_rate_is_caught(monkeypatch):
 
 def test_cli_prints_the_counts(capsys):
     assert soak.main(["--turns", "300", "--turns-per-config", "100", "--seed", "3"]) == 0
-    out = capsys.readouterr().out
+    captured = capsys.readouterr()
+    out = captured.out
     assert out.startswith("soak: 300 turns, 3 configs, ")
     assert ", 0 failures\n" in out and "power_le_pmax 303" in out
+    # the progress bar goes to stderr only: turns done of all, elapsed<ETA, from 0 to 300
+    assert "it/s" not in out and "turn/s" not in out
+    updates = re.findall(r"soak: +\d+%\|.*?\| (\d+)/(\d+) \[[\d:]+<[\d:?]+", captured.err)
+    done = [int(n) for n, _ in updates]
+    assert done[0] == 0 and done[-1] == 300 and done == sorted(done)
+    assert {int(total) for _, total in updates} == {300}
+
+
+def test_no_progress_leaves_stderr_empty(capsys):
+    assert soak.main(["--turns", "20", "--turns-per-config", "20", "--no-progress"]) == 0
+    captured = capsys.readouterr()
+    assert captured.err == "" and captured.out.startswith("soak: 20 turns, 1 configs, ")
