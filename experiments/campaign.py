@@ -58,6 +58,8 @@ ROOT = Path(__file__).resolve().parents[1]
 ENV_ID = "UAVNoma-v0"
 LOCK, DONE, FAILED, SPEC, META = "LOCK", "DONE", "FAILED", "spec.json", "meta.json"
 CAMPAIGN_LOG = "campaign_log.jsonl"
+PROGRESS_REFRESH_S = 10.0
+"""The campaign's progress bar (stderr) is redrawn at least this often."""
 FINAL_FRACTION = 5 / 6
 """Evaluation points after this fraction of the budget are the "final" ones (ε = 0 from 250/300 on)."""
 F2_FRACTIONS = (1 / 3, 5 / 6)
@@ -992,11 +994,14 @@ class _Pool:
 
 
 def _report(outcomes: list[Outcome], outcome: Outcome) -> None:
+    from tqdm import tqdm
+
     outcomes.append(outcome)
-    if outcome.status != "skipped":
-        print(f"[{outcome.status:6}] {outcome.run.name} ({outcome.wall_s:.0f} s)", flush=True)
+    if outcome.status != "skipped":  # tqdm.write: printed above the progress bar, not through it
+        tqdm.write(f"[{outcome.status:6}] {outcome.run.name} ({outcome.wall_s:.0f} s)", file=sys.stdout)
         if outcome.detail:
-            print(f"    {outcome.detail}", flush=True)
+            tqdm.write(f"    {outcome.detail}", file=sys.stdout)
+        sys.stdout.flush()
 
 
 def _log_invocation(
@@ -1024,6 +1029,7 @@ def run_campaign(
     jobs: int = 2,
     force: bool = False,
     keep_checkpoints: bool = False,
+    progress: bool = False,
 ) -> list[Outcome]:
     """Do every run not done yet, ``jobs`` at a time; log the call in ``<results>/campaign_log.jsonl``.
 
@@ -1031,22 +1037,44 @@ def run_campaign(
     processes). Workers are ``jobs`` long-lived processes (spawned, one torch thread each): a run's
     imports and torch set-up are paid once per worker, not once per run, and every run seeds
     everything itself, so its results do not depend on what the worker ran before.
+
+    :param progress: show a progress bar on stderr: runs finished of all (those done before this call
+        count from the start, so the rate and ETA are this call's), redrawn at least every
+        :data:`PROGRESS_REFRESH_S` seconds.
     """
     from concurrent.futures import FIRST_COMPLETED, wait
+
+    from tqdm import tqdm
 
     if jobs < 1:
         raise ValueError(f"jobs={jobs!r} is invalid: expected an integer ≥ 1")
     results = results.resolve()
     results.mkdir(parents=True, exist_ok=True)
+    finished = set()
     for run in runs:  # before anything starts: results of two budgets never mix
         if is_done(run.folder(results)):
             _check_budget(run.folder(results), budget)
+            finished.add(run.folder(results))
     # Inherited by the spawned workers: one thread each (set before torch is imported), unbuffered logs,
     # and sb3_sdqn.train's traceback on a failure (in worker.log) instead of a one-line summary.
     for name, value in {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "PYTHONUNBUFFERED": "1"}.items():
         os.environ[name] = value
     os.environ.setdefault("SB3_SDQN_TRACEBACK", "1")
     started, outcomes, pending = time.time(), [], list(runs)
+    bar = tqdm(
+        total=len(runs),
+        initial=len(finished),
+        desc="campaign",
+        unit="run",
+        file=sys.stderr,
+        disable=not progress,
+    )
+
+    def report(outcome: Outcome) -> None:
+        _report(outcomes, outcome)
+        if outcome.run.folder(results) not in finished:  # those are in the bar's start already
+            bar.update()
+
     in_flight: dict[Any, tuple[Run, Path, float]] = {}
     pool = _Pool(jobs)
     try:
@@ -1056,18 +1084,20 @@ def run_campaign(
                 try:
                     folder = _start(run, budget, results, force, keep_checkpoints)
                 except Exception as exc:  # e.g. an invalid config: this run fails, the campaign goes on
-                    _report(outcomes, Outcome(run, "failed", 0.0, f"{type(exc).__name__}: {exc}"))
+                    report(Outcome(run, "failed", 0.0, f"{type(exc).__name__}: {exc}"))
                     continue
                 if folder is None:
-                    _report(outcomes, Outcome(run, "skipped" if is_done(run.folder(results)) else "locked"))
+                    report(Outcome(run, "skipped" if is_done(run.folder(results)) else "locked"))
                 else:
                     in_flight[pool.submit(folder)] = (run, folder, time.time())
             if in_flight:
-                for future in wait(in_flight, return_when=FIRST_COMPLETED)[0]:
+                for future in wait(in_flight, timeout=PROGRESS_REFRESH_S, return_when=FIRST_COMPLETED)[0]:
                     run, folder, t0 = in_flight.pop(future)
                     ok, error = pool.result(future)
-                    _report(outcomes, _finish(run, folder, ok, time.time() - t0, error))
+                    report(_finish(run, folder, ok, time.time() - t0, error))
+                bar.refresh()  # the elapsed time moves on while runs of minutes are in flight
     finally:
+        bar.close()
         pool.close(interrupted=bool(in_flight))
         for _, folder, _ in in_flight.values():  # interrupted: free the claimed runs
             release(folder)
@@ -1102,6 +1132,9 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     )
     parser.add_argument("--keep-checkpoints", action="store_true", help="keep every checkpoint zip")
     parser.add_argument("--list", action="store_true", help="print the runs and their state, run nothing")
+    parser.add_argument(
+        "--no-progress", action="store_true", help="no progress bar (runs done, ETA) on stderr"
+    )
     parser.add_argument("--worker", type=Path, default=None, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.budget == "smoke":
@@ -1138,7 +1171,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"{budget.eval_every}), -j {args.jobs}, results in {args.results}",
         flush=True,
     )
-    outcomes = run_campaign(runs, budget, args.results, args.jobs, args.force, args.keep_checkpoints)
+    outcomes = run_campaign(
+        runs, budget, args.results, args.jobs, args.force, args.keep_checkpoints, not args.no_progress
+    )
     counts = {s: sum(o.status == s for o in outcomes) for s in ("done", "skipped", "locked", "failed")}
     print("campaign: " + ", ".join(f"{n} {s}" for s, n in counts.items()), flush=True)
     return 1 if counts["failed"] else 0

@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import socket
 import subprocess
 import sys
@@ -111,12 +112,32 @@ def test_run_folders_hold_curve_trace_and_marker(smoke: dict) -> None:
     assert meta["budget"]["name"] == "smoke" and meta["train_wall_s"] > 0
 
 
+def test_campaign_progress_bar_counts_runs_on_stderr_only(smoke: dict) -> None:
+    """`make figures` shows runs finished of all with an ETA on stderr; stdout keeps its lines."""
+    n = len(campaign.select_runs(None, SMOKE, 2, 2))
+    err, out = smoke["proc"].stderr, smoke["proc"].stdout
+    updates = [(int(a), int(b)) for a, b in re.findall(r"campaign: +\d+%\|[^|]*\| (\d+)/(\d+) \[", err)]
+    assert updates[0] == (0, n) and updates[-1] == (n, n)
+    assert re.search(rf"campaign: 100%\|[^|]*\| {n}/{n} \[[\d:]+<00:00", err)
+    assert "campaign: 100%" not in out and f"campaign: {n} runs, budget smoke" in out
+
+
 def test_rerun_skips_finished_runs(smoke: dict) -> None:
     """A second campaign over the same folder does nothing: every run has its DONE marker."""
     runs = campaign.select_runs(None, SMOKE, 2, 2)
     outcomes = campaign.run_campaign(runs, SMOKE, smoke["results"], jobs=1)
     assert {o.status for o in outcomes} == {"skipped"}
     assert len(outcomes) == len(runs)
+
+
+def test_progress_bar_starts_at_the_runs_already_done(smoke: dict, capsys: pytest.CaptureFixture) -> None:
+    """Finished runs count from the start (the ETA is this call's work), skipping them adds nothing."""
+    runs = campaign.select_runs(None, SMOKE, 2, 2)
+    campaign.run_campaign(runs, SMOKE, smoke["results"], jobs=1, progress=True)
+    captured = capsys.readouterr()
+    updates = re.findall(r"campaign: +(\d+)%\|[^|]*\| (\d+)/(\d+) \[", captured.err)
+    assert updates and set(updates) == {("100", str(len(runs)), str(len(runs)))}
+    assert captured.out == ""  # skipped runs print nothing
 
 
 def test_other_budget_in_the_same_folder_is_refused(smoke: dict) -> None:
