@@ -171,8 +171,13 @@ def runs(tmp_path_factory: pytest.TempPathFactory) -> dict:
         train = _zoo("sb3_sdqn.train", algo, logs, *config, "-f", str(logs), *budget)
         play = _zoo("sb3_sdqn.enjoy", algo, logs, "-n", str(EPISODE), "--deterministic")
         jobs[algo] = (train, play) if algo in ENJOY_ALGOS else (train,)
-    # mutual's episodes are 60 s × 3 UAVs = 180 turns (CLI_ENV_KWARGS): enjoy's default plays one of them
-    jobs["mutual"] += (_zoo("sb3_sdqn.enjoy", "mutual", logs, "--deterministic"),)
+    # a U=4 run with 20 s episodes (80 turns, own log folder): enjoy's default plays one of its episodes
+    u4_logs, u4_env = base / "logs_u4", ["--env-kwargs", "n_uavs:4", "duration_s:20.0"]
+    u4_train = ["--conf-file", "zoo_configs/sdqn.yml", "-f", str(u4_logs), "-n", "100", "--eval-freq", "-1"]
+    jobs["u4"] = (
+        _zoo("sb3_sdqn.train", "sdqn", u4_logs, *u4_train, *u4_env, *_tiny_params("sdqn")),
+        _zoo("sb3_sdqn.enjoy", "sdqn", u4_logs, "--deterministic"),
+    )
     gif = base / "dqn.gif"
     jobs["dqn"] += (_zoo("sb3_sdqn.enjoy", "dqn", logs, "-n", str(ANIMATION_TURNS), "--animation", str(gif)),)
     order = sorted(jobs, key=lambda name: -len(jobs[name]))  # longest chains first
@@ -339,12 +344,12 @@ def test_enjoy_plays_the_saved_model_and_prints_throughput(runs: dict, algo: str
 
 
 def test_enjoy_default_plays_one_episode_of_the_runs_own_config(runs: dict):
-    """No -n: the episode length comes from the run's env (mutual: duration_s=60 → 60 × 3 turns)."""
-    chain = runs["results"]["mutual"]
-    assert len(chain) == 2, "mutual's training failed"
-    out = _check(chain[1])
-    assert "Playing one episode: 180 steps" in out
-    assert len(THROUGHPUT.findall(out)) == 1 and "Episode Length 180" in out
+    """No -n: the episode length comes from the run's env (n_uavs=4, duration_s=20 → 20 × 4 turns)."""
+    train, *play = runs["results"]["u4"]
+    _check(train)
+    out = _check(play[0])
+    assert "Playing one episode: 80 steps" in out
+    assert len(THROUGHPUT.findall(out)) == 1 and "Episode Length 80" in out
 
 
 def test_episode_steps_reads_the_envs_own_length():
