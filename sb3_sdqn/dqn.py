@@ -33,11 +33,28 @@ from torch.nn import functional
 from sb3_sdqn.buffers import PerAgentReplayBuffer, check_agent_key
 from sb3_sdqn.masking import as_bool_mask, masked_argmax, masked_max, sample_valid
 from sb3_sdqn.policies import MASK_KEY, MaskedDQNPolicy, observation_mask
+from sb3_sdqn.threads import apply_num_threads, check_num_threads
 
 SelfMaskedSharedDQN = TypeVar("SelfMaskedSharedDQN", bound="MaskedSharedDQN")
 
 LOSSES = {"mse": functional.mse_loss, "huber": functional.smooth_l1_loss}
 BOOTSTRAPS = ("next_turn", "own_turn")
+
+
+def warn_if_no_gradient_step(total_timesteps: int, learning_starts: int) -> None:
+    """Warn when training ends (``num_timesteps = total_timesteps``) before a gradient step can be taken.
+
+    SB3 trains only once ``num_timesteps > learning_starts``; a shorter run just fills the replay
+    buffer with random warm-up actions and saves an untrained network.
+    """
+    if total_timesteps <= learning_starts:
+        warnings.warn(
+            f"n_timesteps={total_timesteps} <= learning_starts={learning_starts}: this run takes no "
+            "gradient step (it only collects random warm-up turns); train longer (--n-timesteps, "
+            "N_TIMESTEPS, learn(total_timesteps)) or lower learning_starts",
+            UserWarning,
+            stacklevel=3,
+        )
 
 
 class MaskedSharedDQN(DQN):
@@ -58,6 +75,9 @@ class MaskedSharedDQN(DQN):
         gap"): the target loses ``α · (max_{a valid} Q_target(s, a) − Q_target(s, a_taken))``, which
         widens the gaps between actions' values by up to 1/(1 − α) and keeps the greedy policy.
         0 (default): the Bellman target.
+    :param num_threads: torch CPU threads (:mod:`sb3_sdqn.threads`): ``None`` (default) is one
+        thread on a CPU device (~4× faster than torch's default for this tiny network), ``n`` sets
+        n, ``-1`` leaves torch's setting. Applied when the model is built or loaded; not saved.
 
     Not supported with Dict observations (SB3 limits): ``optimize_memory_usage`` and ``n_steps > 1``.
     A ``VecNormalize`` wrapper must leave the mask alone (``norm_obs_keys=["obs"]``; SB3 refuses
@@ -80,6 +100,7 @@ class MaskedSharedDQN(DQN):
         bootstrap: str = "next_turn",
         agent_key: str = "agent",
         action_gap: float = 0.0,
+        num_threads: int | None = None,
         **kwargs: Any,
     ) -> None:
         if isinstance(action_gap, bool) or not (isinstance(action_gap, int | float) and 0 <= action_gap < 1):
@@ -93,6 +114,7 @@ class MaskedSharedDQN(DQN):
         self.bootstrap = bootstrap
         self.agent_key = agent_key
         self.action_gap = float(action_gap)
+        self.num_threads = check_num_threads(num_threads)
         super().__init__(policy, env, *args, **kwargs)
 
     def _setup_model(self) -> None:
@@ -116,6 +138,7 @@ class MaskedSharedDQN(DQN):
             )
         if self.bootstrap == "own_turn":
             self._use_own_turn_buffer(shared=True)
+        apply_num_threads(self.num_threads, self.device)
         super()._setup_model()
         # SB3 stores train_freq only pickled; this JSON copy lets load(safe=True) restore it.
         self.train_freq_json = [int(self.train_freq.frequency), self.train_freq.unit.value]
@@ -144,13 +167,15 @@ class MaskedSharedDQN(DQN):
         tb_log_name: str = "run",
         progress_bar: bool = False,
     ) -> tuple[int, BaseCallback]:
-        """Why: when SB3 resets the env here, pending own-turn transitions would link to the new episode."""
+        """Why: when SB3 resets the env here, pending own-turn transitions would link to the new episode;
+        and a run that ends before ``learning_starts`` (SB3 then trains nothing, silently) must say so."""
         env_reset = reset_num_timesteps or self._last_obs is None  # SB3's condition for env.reset()
         result = super()._setup_learn(
             total_timesteps, callback, reset_num_timesteps, tb_log_name, progress_bar
         )
         if env_reset and isinstance(self.replay_buffer, PerAgentReplayBuffer):
             self.replay_buffer.drop_pending()
+        warn_if_no_gradient_step(result[0], self.learning_starts)
         return result
 
     def _sample_action(
@@ -290,6 +315,10 @@ class MaskedSharedDQN(DQN):
             force_reset=force_reset,
             **kwargs,
         )
+
+    def _excluded_save_params(self) -> list[str]:
+        """Why: the thread count belongs to the machine, not the model (a load applies its own)."""
+        return [*super()._excluded_save_params(), "num_threads"]
 
     def learn(
         self: SelfMaskedSharedDQN,

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -261,6 +262,35 @@ def test_predict_action_masks_override_the_observation_mask():
         assert action.tolist() == [2, 3, 4]
 
 
+@pytest.mark.parametrize("algo", ["sdqn", "maskppo"])
+@pytest.mark.parametrize("deterministic", [True, False])
+def test_predict_with_a_read_only_mask_raises_no_warning(algo, deterministic):
+    """``predict(obs, action_masks=env.unwrapped.action_masks())``: the env's mask is a read-only view."""
+    from sb3_sdqn.ppo import MaskedObsPPO
+
+    env = ToyMaskedEnv()
+    obs, _ = env.reset()
+    only_3 = np.array([0, 0, 0, 1, 0], dtype=bool)
+    only_3.flags.writeable = False
+    if algo == "sdqn":
+        model = make_model()
+        model.exploration_rate = 0.0 if deterministic else 1.0
+    else:
+        model = MaskedObsPPO("MultiInputPolicy", make_vec(), n_steps=32, batch_size=16, seed=0)
+    warn_always = th.is_warn_always_enabled()
+    th.set_warn_always(True)  # torch gives this warning once per process: make it show every time
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")  # torch's "NumPy array is not writable" UserWarning would raise
+            actions = {
+                int(model.predict(obs, deterministic=deterministic, action_masks=only_3)[0]) for _ in range(5)
+            }
+    finally:
+        th.set_warn_always(warn_always)
+    assert actions == {3}
+    assert not only_3.flags.writeable  # the caller's array is left as it was
+
+
 @pytest.mark.parametrize("state", range(N_STATES))
 def test_untrained_model_with_one_valid_action_always_picks_it(state):
     model = make_model(seed=state)
@@ -356,3 +386,21 @@ def test_learn_names_the_tensorboard_run(tmp_path):
     model = make_model(tensorboard_log=str(tmp_path))
     model.learn(10)
     assert (tmp_path / "MaskedSharedDQN_1").is_dir()
+
+
+@pytest.mark.parametrize("cls", ["MaskedSharedDQN", "IndependentDQN"])
+def test_learn_warns_when_it_ends_before_learning_starts(cls):
+    """``learn(3000)`` with ``learning_starts=10_000`` takes no gradient step: say so, with both numbers."""
+    from sb3_sdqn import IndependentDQN
+
+    algo = {"MaskedSharedDQN": MaskedSharedDQN, "IndependentDQN": IndependentDQN}[cls]
+    env = make_vec(n_agents=2) if algo is IndependentDQN else None
+    model = make_model(algo, env=env, learning_starts=60)
+    with pytest.warns(UserWarning, match=r"n_timesteps=60 <= learning_starts=60: this run takes no gradient"):
+        model.learn(60)
+    assert model._n_updates == 0
+    # the total counts: 60 more turns on top of 60 reach step 120 > 60, so no warning
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", UserWarning)
+        model.learn(60, reset_num_timesteps=False)
+    assert model._n_updates > 0

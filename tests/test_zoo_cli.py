@@ -158,7 +158,7 @@ def runs(tmp_path_factory: pytest.TempPathFactory) -> dict:
         "make": (
             _make("train", *make_vars, *first, tiny_args),
             _make("train", *make_vars, *resume, tiny_args),
-            _make("enjoy", *make_vars, f"ENJOY_STEPS={EPISODE}"),
+            _make("enjoy", *make_vars),  # ENJOY_STEPS unset: one episode of the run's config
         ),
         "tune": (_zoo("sb3_sdqn.tune", "sdqn", logs, *tune, "--storage", storage, *_tiny_params("sdqn")),),
     }
@@ -171,6 +171,13 @@ def runs(tmp_path_factory: pytest.TempPathFactory) -> dict:
         train = _zoo("sb3_sdqn.train", algo, logs, *config, "-f", str(logs), *budget)
         play = _zoo("sb3_sdqn.enjoy", algo, logs, "-n", str(EPISODE), "--deterministic")
         jobs[algo] = (train, play) if algo in ENJOY_ALGOS else (train,)
+    # a U=4 run with 20 s episodes (80 turns, own log folder): enjoy's default plays one of its episodes
+    u4_logs, u4_env = base / "logs_u4", ["--env-kwargs", "n_uavs:4", "duration_s:20.0"]
+    u4_train = ["--conf-file", "zoo_configs/sdqn.yml", "-f", str(u4_logs), "-n", "100", "--eval-freq", "-1"]
+    jobs["u4"] = (
+        _zoo("sb3_sdqn.train", "sdqn", u4_logs, *u4_train, *u4_env, *_tiny_params("sdqn")),
+        _zoo("sb3_sdqn.enjoy", "sdqn", u4_logs, "--deterministic"),
+    )
     gif = base / "dqn.gif"
     jobs["dqn"] += (_zoo("sb3_sdqn.enjoy", "dqn", logs, "-n", str(ANIMATION_TURNS), "--animation", str(gif)),)
     order = sorted(jobs, key=lambda name: -len(jobs[name]))  # longest chains first
@@ -285,6 +292,15 @@ def test_cli_rejects_unknown_algo_listing_ours(monkeypatch: pytest.MonkeyPatch, 
     assert "invalid choice: 'nope'" in err and all(f"'{algo}'" in err for algo in ALGOS)
 
 
+def test_train_warns_on_the_cli_when_the_budget_ends_before_learning_starts(tmp_path: Path):
+    """`make train ALGO=sdqn N_TIMESTEPS=3000` would end before the YAML's learning_starts=10 000."""
+    config = ["--conf-file", "zoo_configs/sdqn.yml", "-f", str(tmp_path), "--eval-freq", "-1"]
+    result = _run(_zoo("sb3_sdqn.train", "sdqn", tmp_path, *config, "-n", "30", "--seed", "0"))
+    _check(result)
+    assert "n_timesteps=30 <= learning_starts=10000: this run takes no gradient step" in result.stderr
+    assert (_run_dir(tmp_path, "sdqn") / f"{ENV_ID}.zip").is_file()  # the run itself still completes
+
+
 # ---------------------------------------------------------------------- training runs
 @pytest.mark.parametrize("algo", ALGOS)
 def test_train_writes_model_and_tensorboard_metrics(runs: dict, algo: str):
@@ -323,6 +339,28 @@ def test_enjoy_plays_the_saved_model_and_prints_throughput(runs: dict, algo: str
     values = [float(v) for v in THROUGHPUT.findall(out)]
     assert len(values) == 1 and values[0] > 0  # one full episode played
     assert "Episode Length 540" in out
+    if algo == MAKE_ALGO:  # `make enjoy` without ENJOY_STEPS
+        assert "Playing one episode: 540 steps" in out
+
+
+def test_enjoy_default_plays_one_episode_of_the_runs_own_config(runs: dict):
+    """No -n: the episode length comes from the run's env (n_uavs=4, duration_s=20 → 20 × 4 turns)."""
+    train, *play = runs["results"]["u4"]
+    _check(train)
+    out = _check(play[0])
+    assert "Playing one episode: 80 steps" in out
+    assert len(THROUGHPUT.findall(out)) == 1 and "Episode Length 80" in out
+
+
+def test_episode_steps_reads_the_envs_own_length():
+    from sb3_sdqn.enjoy import episode_steps
+
+    assert episode_steps(gym.make(ENV_ID, n_uavs=4, n_users=8)) == 180 * 4  # 720, not the Makefile's old 540
+    assert episode_steps(gym.make(ENV_ID, duration_s=10.0, step_s=0.5)) == 20 * 3
+    assert episode_steps(gym.make("CartPole-v1")) == 500  # the registered max_episode_steps
+    from toy_envs import ToyMaskedEnv
+
+    assert episode_steps(ToyMaskedEnv()) is None  # neither: enjoy keeps rl-zoo3's -n default
 
 
 def test_make_train_writes_every_artifact(runs: dict):
