@@ -14,8 +14,14 @@ A third, :func:`q_ranking`, asks whether a trained Q-network ranks a turn's acti
 one-step rewards do; on the mean channel (``fading=False``) those rewards are exact, and for a run
 trained with γ = 0 its Q-values should equal them.
 
+A fourth, :func:`regression_ceiling` (SDQN+, MODEL.md §14), bounds the one-step problem from above:
+SDQN+'s network regressed on the exact centred one-step reward of EVERY valid action of every visited
+turn (full information, no exploration or bootstrapping), then played greedily on the validation
+episodes, alone and with either its move or its gear replaced by the greedy reference's.
+
 Run: ``python -m experiments.ablation [--docs docs] [--q-run results/D1/sdqn_bandit/seed0]`` →
-``<docs>/figures/greedy_ablation.csv``, ``reward_snr.csv`` and (when the run exists) ``q_ranking.csv``.
+``<docs>/figures/greedy_ablation.csv``, ``reward_snr.csv`` and (when the run exists) ``q_ranking.csv``;
+``python -m experiments.ablation --regression-ceiling`` → ``regression_ceiling.csv`` only.
 """
 
 from __future__ import annotations
@@ -34,9 +40,12 @@ import numpy as np
 from envs.uav_noma.actions import HOVER
 from envs.uav_noma.channel import draw_fading
 from envs.uav_noma.policies import GreedyPolicy
-from envs.uav_noma.reward import candidate_rates_bps, qos_penalty_exponent, reward
+from envs.uav_noma.reward import candidate_rates_bps, candidate_rewards
 from experiments import stats
 from experiments.evaluation import EVAL_SEEDS, evaluate
+
+SDQN_PLUS_BLOCKS = [[7, 1], [7, 3], [7, 9], [7, 9], [7, 9]]
+"""Moves × gears per cluster-size block (zoo_configs/sdqn_plus.yml's ``action_blocks``)."""
 
 
 def turn_rates_bps(sim: Any, actions: np.ndarray, links: Any = None) -> np.ndarray:
@@ -134,10 +143,7 @@ def reward_signal_to_noise(
 def true_rewards(sim: Any, valid: np.ndarray) -> np.ndarray:
     """The reward eq. 26 gives each valid action of the acting UAV now, on the mean channel, shape (n,)."""
     cfg = sim.cfg
-    rates = turn_rates_bps(sim, valid)
-    return np.array(
-        [reward(r.sum(), qos_penalty_exponent(r, cfg.qos_rate_bps, rates), cfg.reward_scale) for r in rates]
-    )
+    return candidate_rewards(turn_rates_bps(sim, valid), cfg.qos_rate_bps, cfg.reward_scale)
 
 
 def q_ranking(
@@ -184,6 +190,112 @@ def q_ranking(
     return rows
 
 
+REGRESSION_ENV = {
+    "fading": False,
+    "observe_user_offsets": True,
+    "user_offset_scale_m": 50.0,
+    "observe_cluster_size": True,
+    "observe_time_to_go": True,
+}
+"""L0's env (mean channel) with SDQN+'s state (zoo_configs/sdqn_plus.yml)."""
+
+
+def _regression_data(n_episodes: int, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(obs, mask, centred one-step reward of every action) of the turns of greedy/random trajectories.
+
+    Training episodes ``0..n_episodes-1``; at each turn the greedy or (half the time) a random valid
+    action is taken, so the data cover states off greedy's path too.
+    """
+    env = gym.make("UAVNoma-v0", **REGRESSION_ENV)
+    sim, rng = env.unwrapped.sim, np.random.default_rng(seed)
+    greedy = GreedyPolicy(env)
+    observations, masks, targets = [], [], []
+    for episode in range(n_episodes):
+        obs, _ = env.reset(seed=episode)
+        done = False
+        while not done:
+            valid = sim.valid_actions()
+            target = np.zeros(sim.table.n_actions, dtype=np.float32)
+            rewards = true_rewards(sim, valid)
+            target[valid] = rewards - rewards.mean()
+            observations.append(obs["obs"])
+            masks.append(obs["action_mask"])
+            targets.append(target)
+            action = greedy._act(sim) if rng.random() < 0.5 else int(rng.choice(valid))
+            obs, _, terminated, truncated, _ = env.step(action)
+            done = terminated or truncated
+    return np.array(observations), np.array(masks, dtype=np.float32), np.array(targets)
+
+
+class _Combined:
+    """Greedy play of a Q-network; ``keep="move"``/``"gear"`` takes that part from the greedy reference."""
+
+    def __init__(self, net: Any, envs: list, keep: str | None) -> None:
+        self.net, self.envs, self.keep = net, envs, keep
+
+    def predict(
+        self, observation: dict[str, np.ndarray], deterministic: bool = True
+    ) -> tuple[np.ndarray, None]:
+        import torch
+
+        with torch.no_grad():
+            q = self.net(torch.as_tensor(observation["obs"])).numpy()
+        return np.array([self._act(env.unwrapped.sim, q[i]) for i, env in enumerate(self.envs)]), None
+
+    def _act(self, sim: Any, q: np.ndarray) -> int:
+        table, valid = sim.table, sim.valid_actions()
+        greedy_action = GreedyPolicy(types.SimpleNamespace(envs=[]))._act(sim)
+        if self.keep == "move":  # the greedy move, the network's best gear for it
+            valid = valid[table.move[valid] == table.move[greedy_action]]
+        elif self.keep == "gear":  # the network's move, the greedy reference's best gear for that move
+            move = table.move[valid[np.argmax(q[valid])]]
+            valid = valid[table.move[valid] == move]
+            return int(valid[np.argmax(true_rewards(sim, valid))])
+        return int(valid[np.argmax(q[valid])])
+
+
+def regression_ceiling(
+    n_episodes: int = 30, iterations: int = 30_000, n_eval: int = 10, seed: int = 0
+) -> list[dict[str, Any]]:
+    """Fit SDQN+'s network to every action's one-step reward, then play it (module docstring).
+
+    :return: one row per policy: ``policy``, ``mean_mb`` (validation episodes), plus the fit's
+        ``rmse`` and the target's ``reward_diff_std`` on the first row.
+    """
+    import torch
+
+    from experiments.evaluation import VALIDATION_SEEDS
+    from sb3_sdqn.heads import BlockQHead
+
+    torch.manual_seed(seed)
+    x, m, y = (torch.as_tensor(a) for a in _regression_data(n_episodes, seed))
+    net = BlockQHead(x.shape[1], [128, 128], torch.nn.ReLU, y.shape[1], SDQN_PLUS_BLOCKS, True, True)
+    optimizer = torch.optim.Adam(net.parameters(), lr=5e-4)
+    generator = torch.Generator().manual_seed(seed)
+    for _ in range(iterations):
+        rows = torch.randint(len(x), (128,), generator=generator)
+        loss = (((net(x[rows]) - y[rows]) ** 2) * m[rows]).sum() / m[rows].sum()
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+    with torch.no_grad():
+        rmse = float(((((net(x) - y) ** 2) * m).sum() / m.sum()).sqrt())
+    out = []
+    for label, keep in (
+        ("network", None),
+        ("greedy move, network gear", "move"),
+        ("network move, best gear", "gear"),
+    ):
+        result = evaluate(
+            lambda envs, k=keep: _Combined(net, envs, k), REGRESSION_ENV, n_eval, seeds=VALIDATION_SEEDS
+        )
+        out.append({"policy": label, "mean_mb": float(result.throughput_mb.mean())})
+    greedy = evaluate("greedy", REGRESSION_ENV, n_eval, seeds=VALIDATION_SEEDS)
+    out.append({"policy": "greedy", "mean_mb": float(greedy.throughput_mb.mean())})
+    out[0].update(rmse=rmse, reward_diff_std=float(y[m > 0].std()), turns=len(x))
+    return out
+
+
 def _write_rows(rows: list[dict[str, Any]], out: Path) -> None:
     out.parent.mkdir(parents=True, exist_ok=True)
     with open(out, "w", newline="") as file:
@@ -199,7 +311,17 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=len(EVAL_SEEDS))
     parser.add_argument("--q-run", type=Path, default=Path("results/D1/sdqn_bandit/seed0"))
     parser.add_argument("--snr-episodes", type=int, default=4, help="episodes of the signal-to-noise check")
+    parser.add_argument("--regression-ceiling", action="store_true", help="only the SDQN+ regression ceiling")
     args = parser.parse_args()
+    if args.regression_ceiling:
+        rows = regression_ceiling()
+        for row in rows:
+            print(f"{row['policy']:28s} {row['mean_mb']:7.2f} Mb")
+        _write_rows(
+            [{k: row.get(k, "") for k in rows[0]} for row in rows],
+            args.docs / "figures" / "regression_ceiling.csv",
+        )
+        return
     rows = run(args.episodes)
     for row in rows:
         print(

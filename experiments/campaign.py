@@ -185,31 +185,13 @@ LADDER: dict[str, tuple[str, dict[str, Any], dict[str, Any]]] = {
     "L3": ("+ unseen maps (the default scenario)", {}, {}),
 }
 """The learning ladder of SDQN+: each rung adds one difficulty to the one below."""
+SDQN_PLUS_HEAD = {"net_arch": [128, 128], "action_blocks": [[7, 1], [7, 3], [7, 9], [7, 9], [7, 9]]}
 SDQN_PLUS_ABLATIONS: dict[str, tuple[str, dict[str, Any], dict[str, Any]]] = {
-    # variant: (ingredient removed, hyperparameter overrides, env overrides)
+    # variant: (ingredient removed, hyperparameter overrides, env overrides); zoo_configs/sdqn_plus.yml
+    "no_shaping": ("the action-mean shaping", {}, {"reward_shaping": "none"}),
     "no_own_turn": ("own-turn bootstrapping", {"bootstrap": "next_turn"}, {}),
-    "no_branching": (
-        "action branching",
-        {
-            "policy_kwargs": {
-                "net_arch": [128, 128],
-                "action_blocks": [[7, 1], [7, 3], [7, 9], [7, 9], [7, 9]],
-                "dueling": True,
-            }
-        },
-        {},
-    ),
-    "no_dueling": (
-        "dueling head",
-        {
-            "policy_kwargs": {
-                "net_arch": [128, 128],
-                "action_blocks": [[7, 1], [7, 3], [7, 9], [7, 9], [7, 9]],
-                "branching": True,
-            }
-        },
-        {},
-    ),
+    "no_branching": ("action branching", {"policy_kwargs": {**SDQN_PLUS_HEAD, "dueling": True}}, {}),
+    "no_dueling": ("the dueling head", {"policy_kwargs": {**SDQN_PLUS_HEAD, "branching": True}}, {}),
     "no_user_offsets": ("users' offsets in the state", {}, {"observe_user_offsets": False}),
 }
 """One ingredient of SDQN+ removed at a time (the ablation table of docs/RESULTS.md)."""
@@ -1114,6 +1096,9 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     )
     parser.add_argument("--episodes", type=int, default=None, help="paper settings with N training episodes")
     parser.add_argument(
+        "--eval-every", type=int, default=None, help="episodes between evaluation checkpoints (default: ~30)"
+    )
+    parser.add_argument(
         "--eval-set",
         choices=("evaluation", "validation"),
         default="evaluation",
@@ -1137,6 +1122,8 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     )
     parser.add_argument("--worker", type=Path, default=None, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
+    if args.eval_every is not None and args.eval_every < 1:
+        parser.error(f"--eval-every {args.eval_every}: expected an integer ≥ 1")
     if args.budget == "smoke":
         args.seeds, args.f4_seeds = min(args.seeds, 2), min(args.f4_seeds, 2)
     return args
@@ -1157,6 +1144,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     signal.signal(signal.SIGTERM, _interrupt)  # a scheduler's kill cleans up like Ctrl-C
     budget = budget_for(args.budget, args.episodes, args.eval_set)
+    if args.eval_every is not None:
+        budget = dataclasses.replace(
+            budget, name=f"{budget.name}-every{args.eval_every}", eval_every=args.eval_every
+        )
     figures = None if args.only is None else [f.strip() for f in args.only.split(",") if f.strip()]
     variants = None if args.variants is None else [v.strip() for v in args.variants.split(",") if v.strip()]
     runs = select_runs(figures, budget, args.seeds, args.f4_seeds, variants)

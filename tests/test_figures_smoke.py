@@ -420,3 +420,30 @@ def test_speed_test_reads_sdqn_as_a_share_of_greedy(tmp_path: Path) -> None:
     assert "25.5 %" in lines[0] and "11.0 %" in lines[0]  # 5.1 / 20 and 1.1 / 10
     assert finding is not None and "26% at 2 m/s, 11% at 20 m/s" in finding
     assert _speed_test(Results(tmp_path, {})) == ([], None)
+
+
+# ---------------------------------------------------------------------- SDQN+: validation episodes, ladder
+def test_validation_budget_plays_the_validation_episodes_never_the_evaluation_ones() -> None:
+    from experiments.evaluation import EVAL_SEEDS, VALIDATION_SEEDS
+
+    assert not set(EVAL_SEEDS) & set(VALIDATION_SEEDS)
+    budget = campaign.budget_for("paper", None, "validation")
+    assert (budget.name, budget.eval_set, budget.episodes) == ("paper-validation", "validation", 300)
+    assert campaign._eval_seeds(budget.as_dict()) == VALIDATION_SEEDS
+    assert campaign._eval_seeds(campaign.PAPER.as_dict()) == EVAL_SEEDS
+    first = evaluate("greedy", {"duration_s": 3.0}, n_episodes=1, seeds=VALIDATION_SEEDS)
+    second = evaluate("greedy", {"duration_s": 3.0}, n_episodes=1)
+    assert first.throughput_mb[0] != second.throughput_mb[0]  # another episode
+    with pytest.raises(ValueError, match="eval_set='test'"):
+        campaign.budget_for("paper", None, "test")
+
+
+def test_ladder_rungs_add_one_difficulty_each() -> None:
+    """L0 γ = 0, mean channel, one map; L1 + fading; L2 + γ > 0; L3 the default scenario."""
+    rungs = {s.variant: s for s in campaign.RUNS if s.figure == "L" and s.kind == "train"}
+    l0, l1, l2, l3 = (rungs[f"sdqn_plus_L{i}"] for i in range(4))
+    assert (l0.params, l0.env_kwargs) == ({"gamma": 0.0}, {"fading": False, "map_seed": 7})
+    assert (l1.params, l1.env_kwargs) == ({"gamma": 0.0}, {"map_seed": 7})
+    assert (l2.params, l2.env_kwargs) == ({}, {"map_seed": 7})
+    assert (l3.params, l3.env_kwargs) == ({}, {})
+    assert all(s.algo == "sdqn_plus" for s in rungs.values())

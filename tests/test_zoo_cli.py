@@ -58,6 +58,8 @@ EXPECTED_ENV_KWARGS = {
         "user_offset_scale_m": 50.0,
         "observe_cluster_size": True,
         "observe_time_to_go": True,
+        "reward_shaping": "action_mean",
+        "shaping_gamma": 0.98,
     },
     "maskppo": {},
 }

@@ -5,7 +5,7 @@ UAVNoma-v0:
   n_timesteps: 162000  # 300 episodes × 180 s × 3 UAVs, the paper's budget
   policy: MaskedDQNPolicy
   policy_kwargs:
-    net_arch: [256, 256]
+    net_arch: [128, 128]
     # moves × power gears per cluster-size block (n = 0..4: 1, 3, 9, 9, 9 gears), MODEL.md §6
     action_blocks: [[7, 1], [7, 3], [7, 9], [7, 9], [7, 9]]
     branching: true  # one move head shared by all blocks + a gear head per block, added
@@ -23,13 +23,15 @@ UAVNoma-v0:
   exploration_initial_eps: 0.9
   exploration_final_eps: 0.0
   exploration_fraction: 0.8333333333333334
-  gamma: 0.98
+  gamma: 0.98  # per turn (one own turn of U = 3 turns: 0.94)
   env_kwargs:
     observe_agent_index: true  # tells the buffer whose turn it is; the network reads "obs" only
     observe_user_offsets: true
     user_offset_scale_m: 50.0  # one unit per 50 m
     observe_cluster_size: true
     observe_time_to_go: true
+    reward_shaping: action_mean  # r + γΦ(s') − Φ(s), Φ = mean reward over the UAV's valid actions
+    shaping_gamma: 0.98  # = gamma: the optimal policies are kept exactly
   env_wrapper:
     - sb3_sdqn.wrappers.EpisodeInfoReporter:
         sum_keys: [delivered_mb]
