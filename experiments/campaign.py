@@ -200,6 +200,8 @@ SDQN_PLUS_ABLATIONS: dict[str, tuple[str, dict[str, Any], dict[str, Any]]] = {
 def _ladder_specs() -> list[RunSpec]:
     specs = []
     for rung, (adds, params, env_kwargs) in LADDER.items():
+        if not params and not env_kwargs:  # the default scenario: F7/sdqn_plus itself
+            continue
         specs.append(
             RunSpec(
                 "L",
@@ -326,7 +328,7 @@ FIGURE_RUNS: dict[str, tuple[str, ...]] = {
     ),
     "F6": ("F6/outage",),
     "D1": ("F1/sdqn", "D1/sdqn_user_offsets", "D1/sdqn_no_fading", "D1/greedy_no_fading", "D1/sdqn_bandit"),
-    "L": (*(s.key for s in RUNS if s.figure == "L"), "F5/greedy"),
+    "L": (*(s.key for s in RUNS if s.figure == "L"), "F7/sdqn_plus", "F5/greedy"),
     "F7": (
         *(s.key for s in RUNS if s.figure == "F7"),
         "F1/sdqn",

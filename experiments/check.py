@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-FIGURES = ("F1", "F2", "F3", "F4", "F5", "F6")
+FIGURES = ("F1", "F2", "F3", "F4", "F5", "F6", "F7")
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 MIN_PNG_BYTES = 10_000
 CI = ("ci_low", "ci_high")
@@ -35,6 +35,7 @@ COLUMNS: dict[str, tuple[str, ...]] = {
         "interval_over",
     ),
     "F5": ("episode", "n_seeds", "mean", *CI, "variant", "label", "interval_over"),
+    "F7": ("episode", "n_seeds", "mean", *CI, "variant", "label", "interval_over"),
     "F6": (
         "access",
         "split_ratio",

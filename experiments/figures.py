@@ -44,6 +44,7 @@ from experiments.campaign import (
     F4_SPEEDS_MPS,
     FINAL_FRACTION,
     META,
+    RUNS,
     SPECS,
     f4_key,
 )
@@ -623,12 +624,12 @@ F5_LEARNED = ("F5/dqn", "F5/sdqn2d", "F3/mutual", "F5/sdqn_nomask", "F1/sdqn", "
 F5_REFERENCES = ("F5/circular", "F5/greedy", "F5/random")
 
 
-def figure_f5(results: Results, out: Path) -> FigureInfo:
-    fig, ax = _figure(width=8.5, height=5.2)
-    data, counts = _curves(ax, results, F5_LEARNED)
-    frames = [data]
-    x_max = max([float(data["episode"].max())] if len(data) else [1.0])
-    for key, style in zip(F5_REFERENCES, (":", "-.", "--"), strict=True):
+def _reference_lines(
+    ax: Any, results: Results, keys: Sequence[str], x_max: float, counts: dict[str, int]
+) -> list[pd.DataFrame]:
+    """Horizontal mean ± CI bands of scripted references (CI over seeds, else over evaluation episodes)."""
+    frames = []
+    for key, style in zip(keys, (":", "-.", "--"), strict=True):
         runs = results.get(key)
         counts[key] = len(runs)
         if not runs:
@@ -652,6 +653,14 @@ def figure_f5(results: Results, out: Path) -> FigureInfo:
             color="0.3" if key != "F5/greedy" else "k",
         )
         frames.append(table.assign(variant=key, label=SPECS[key].label, interval_over=over))
+    return frames
+
+
+def figure_f5(results: Results, out: Path) -> FigureInfo:
+    fig, ax = _figure(width=8.5, height=5.2)
+    data, counts = _curves(ax, results, F5_LEARNED)
+    x_max = max([float(data["episode"].max())] if len(data) else [1.0])
+    frames = [data, *_reference_lines(ax, results, F5_REFERENCES, x_max, counts)]
     title = "F5: trajectory / learning schemes"
     _finish_axes(ax, "training episode", CURVE_Y, title, not any(counts.values()))
     budget = budget_text(results.budget())
@@ -673,6 +682,84 @@ def figure_f5(results: Results, out: Path) -> FigureInfo:
         f"references (one run): band = 95 % bootstrap CI over the evaluation episodes."
     )
     return FigureInfo("F5", title, caption, "F5.png", "F5.csv", counts)
+
+
+# ---------------------------------------------------------------------- F7 (beyond the paper: SDQN+)
+F7_LEARNED = ("F1/sdqn", "F5/maskppo", "F7/sdqn_plus")
+F7_REFERENCES = ("F5/circular", "F5/random", "F5/greedy")
+F7_ABLATIONS = tuple(s.key for s in RUNS if s.figure == "F7" and s.key != "F7/sdqn_plus")
+LADDER_GREEDY = {"L0": "L/greedy_one_map_no_fading", "L1": "L/greedy_one_map", "L2": "L/greedy_one_map",
+                 "L3": "F5/greedy"}  # fmt: skip
+"""The greedy reference on each rung's env (γ does not change a one-step look-ahead)."""
+
+
+def _share_row(key: str, runs: Sequence[RunData], greedy: Sequence[RunData]) -> dict[str, Any]:
+    """Final throughput (mean, CI over seeds) and its share of greedy's (ratio CI), one table row."""
+    final = stats.mean_ci(per_seed(runs, final_throughput)) if runs else None
+    share = None
+    if runs and greedy:
+        samples, _ = reference_samples(greedy)
+        share = stats.ratio_ci(per_seed(runs, final_throughput), list(samples.values()))
+    return {
+        "variant": key,
+        "label": SPECS[key].label,
+        "n_seeds": len(runs),
+        "final_mb": final.value if final else np.nan,
+        "final_ci_low": final.low if final else np.nan,
+        "final_ci_high": final.high if final else np.nan,
+        "share_of_greedy": share.value + 1 if share else np.nan,
+        "share_ci_low": share.low + 1 if share else np.nan,
+        "share_ci_high": share.high + 1 if share else np.nan,
+    }
+
+
+def ablation_table(results: Results) -> pd.DataFrame:
+    """SDQN+, the paper's SDQN and SDQN+ with one ingredient removed: final throughput and share of greedy."""
+    greedy = results.get("F5/greedy")
+    keys = ("F7/sdqn_plus", *F7_ABLATIONS, "F1/sdqn")
+    return pd.DataFrame([_share_row(k, results.get(k), greedy) for k in keys])
+
+
+def ladder_table(results: Results) -> pd.DataFrame:
+    """SDQN+ on each rung of the ladder (MODEL.md §14.2) beside greedy on the same env."""
+    rows = []
+    for rung, greedy_key in LADDER_GREEDY.items():
+        key = "F7/sdqn_plus" if rung == "L3" else f"L/sdqn_plus_{rung}"  # L3: the default scenario
+        greedy = results.get(greedy_key)
+        row = _share_row(key, results.get(key), greedy)
+        row["greedy_mb"] = reference_estimate(greedy)[0].value if greedy else np.nan
+        rows.append({"rung": rung, **row})
+    return pd.DataFrame(rows)
+
+
+def figure_f7(results: Results, out: Path) -> FigureInfo:
+    fig, ax = _figure(width=8.5, height=5.2)
+    data, counts = _curves(ax, results, F7_LEARNED)
+    x_max = max([float(data["episode"].max())] if len(data) else [1.0])
+    frames = [data, *_reference_lines(ax, results, F7_REFERENCES, x_max, counts)]
+    title = "F7: SDQN+ (beyond the paper)"
+    _finish_axes(ax, "training episode", CURVE_Y, title, not any(counts.values()))
+    budget = budget_text(results.budget())
+    _save(fig, out / "F7.png", f"{budget}; {INTERVAL_FOOTER}; references: horizontal lines")
+    _write_csv(pd.concat(frames, ignore_index=True), out / "F7.csv")
+    ablation = ablation_table(results)
+    _write_csv(ablation, out / "F7_ablation.csv")
+    ladder = ladder_table(results)
+    _write_csv(ladder, out / "ladder.csv")
+    for key in (*F7_ABLATIONS, *(f"L/sdqn_plus_{r}" for r in LADDER_GREEDY if r != "L3")):
+        counts[key] = len(results.get(key))
+    caption = (
+        "**F7.** Evaluation throughput vs training episode of SDQN+ (zoo_configs/sdqn_plus.yml: "
+        "own-turn bootstrapping, a branching dueling head, users' offsets at 1 per 50 m, cluster size and "
+        "time-to-go in the state, action-mean potential shaping, Double DQN, Huber loss; MODEL.md §14), "
+        "the paper's SDQN and MaskablePPO; horizontal lines: circular, random and greedy on the same "
+        "episodes. Scenario: "
+        f"{scenario_text('F1/sdqn')}. {budget}. {_seed_text({k: counts[k] for k in F7_LEARNED})}. Learned: "
+        f"mean over training seeds, band {stats.INTERVAL_METHOD}; references: 95 % bootstrap CI over the "
+        "evaluation episodes."
+    )
+    extra = {"ablation": ablation.to_dict("records"), "ladder": ladder.to_dict("records")}
+    return FigureInfo("F7", title, caption, "F7.png", "F7.csv", counts, extra)
 
 
 # ---------------------------------------------------------------------- F6
@@ -916,6 +1003,7 @@ FIGURE_FUNCTIONS: dict[str, Callable[[Results, Path], FigureInfo]] = {
     "F4": figure_f4,
     "F5": figure_f5,
     "F6": figure_f6,
+    "F7": figure_f7,
     "T1": table_t1,
 }
 

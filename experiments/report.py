@@ -20,6 +20,7 @@ from experiments.campaign import (
     DEFAULT_SCENARIO,
     F4_SPEEDS_MPS,
     FIGURE_RUNS,
+    LADDER,
     ROOT,
     SPECS,
     f4_key,
@@ -42,7 +43,7 @@ from experiments.figures import (
     reference_estimate,
 )
 
-REQUIRED_SEEDS = {"F1": 5, "F3": 5, "F5": 5, "T1": 5, "F4": 3}
+REQUIRED_SEEDS = {"F1": 5, "F3": 5, "F5": 5, "T1": 5, "F4": 3, "F7": 5}
 """The issue's minimum seeds at the paper's budget; fewer is reported as such."""
 SDQN = "F1/sdqn"
 GEOMETRY = "D1/sdqn_user_offsets"
@@ -131,7 +132,7 @@ def _budget_section(results: Results, infos: Mapping[str, FigureInfo]) -> list[s
         "| item | variants with runs | seeds per variant | required (paper budget) | status |",
         "|---|---|---|---|---|",
     ]
-    for name in ("F1", "F2", "F3", "F4", "F5", "F6", "T1", "D1"):
+    for name in ("F1", "F2", "F3", "F4", "F5", "F6", "T1", "D1", "F7", "L"):
         keys = list(dict.fromkeys(FIGURE_RUNS[name]))
         counts = [len(results.get(k)) for k in keys]
         present = [c for c in counts if c]
@@ -474,6 +475,105 @@ def _losses_section(results: Results, docs_dir: Path | None = None) -> list[str]
 
 
 # ---------------------------------------------------------------------- definitions, figures
+def _fmt_share(row: Mapping[str, Any]) -> str:
+    """``62 % [55, 70]`` from a table row's share of greedy (n/a with no greedy or no run)."""
+    if not np.isfinite(row["share_of_greedy"]):
+        return "n/a"
+    ci = (
+        f" [{100 * row['share_ci_low']:.0f}, {100 * row['share_ci_high']:.0f}]"
+        if np.isfinite(row["share_ci_low"])
+        else ""
+    )
+    return f"{100 * row['share_of_greedy']:.0f} %{ci}"
+
+
+def _fmt_final(row: Mapping[str, Any]) -> str:
+    if not row["n_seeds"]:
+        return "not run yet"
+    ci = (
+        f" [{row['final_ci_low']:.2f}, {row['final_ci_high']:.2f}]"
+        if np.isfinite(row["final_ci_low"])
+        else ""
+    )
+    return f"{row['final_mb']:.2f}{ci}"
+
+
+def _regression_lines(docs_dir: Path | None) -> list[str]:
+    """The regression ceiling of ``python -m experiments.ablation --regression-ceiling``, when present."""
+    rows = None if docs_dir is None else _diagnostic_rows(docs_dir, "regression_ceiling.csv")
+    if not rows:
+        return []
+    fit = rows[0]
+    table = [f"| {r['policy']} | {float(r['mean_mb']):.2f} |" for r in rows]
+    return [
+        "Why L0 fails, bounded from above (`python -m experiments.ablation --regression-ceiling`, data "
+        "[`figures/regression_ceiling.csv`](figures/regression_ceiling.csv)): SDQN+'s network regressed on "
+        f"the exact centred one-step reward of every valid action of {fit['turns']} turns (L0's env, "
+        "full information: no exploration, no bootstrapping, no fading), then played on 10 validation "
+        f"episodes. Fit RMSE {float(fit['rmse']):.3f} against a spread of the targets over actions of "
+        f"{float(fit['reward_diff_std']):.3f} (std).",
+        "",
+        "| policy (validation episodes) | throughput (Mb) |",
+        "|---|---|",
+        *table,
+        "",
+    ]
+
+
+def _sdqn_plus_section(
+    infos: Mapping[str, FigureInfo],
+    results: Results,
+    docs_dir: Path | None,
+    budget: Mapping[str, Any] | None,
+    seeds: int,
+    f4: int,
+) -> list[str]:
+    """SDQN+ (MODEL.md §14): headline, ladder, ablation, diagnostics, F7."""
+    info = infos.get("F7")
+    if info is None:
+        return []
+    ablation = {row["variant"]: row for row in info.extra["ablation"]}
+    plus, paper = ablation["F7/sdqn_plus"], ablation["F1/sdqn"]
+    lines = [
+        "## What makes SDQN learn (SDQN+, beyond the paper)",
+        "",
+        "The goal (MODEL.md §14): a model-free configuration of `MaskedSharedDQN` at ≥ 80 % of greedy's "
+        "throughput in the default scenario. Ingredients were chosen on validation episodes "
+        "(seeds 20000–20019), never on the evaluation episodes below. "
+        f"SDQN+ (`make train ALGO=sdqn_plus`): {_fmt_final(plus)} Mb, {_fmt_share(plus)} of greedy "
+        f"({plus['n_seeds']} seed(s)); the paper's SDQN: {_fmt_final(paper)} Mb, {_fmt_share(paper)}. "
+        + ("**The goal is not reached.**" if not plus["share_of_greedy"] >= 0.8 else "The goal is reached."),
+        "",
+        "The ladder (MODEL.md §14.2; each rung adds one difficulty; final throughput, mean and 95 % CI over "
+        "seeds, and its share of greedy on the same env):",
+        "",
+        "| rung | adds | SDQN+ (Mb) | seeds | greedy (Mb) | share of greedy |",
+        "|---|---|---|---|---|---|",
+    ]
+    for row in info.extra["ladder"]:
+        adds = LADDER[row["rung"]][0]
+        greedy = f"{row['greedy_mb']:.2f}" if np.isfinite(row["greedy_mb"]) else "n/a"
+        cells = (row["rung"], adds, _fmt_final(row), row["n_seeds"], greedy, _fmt_share(row))
+        lines.append("| " + " | ".join(map(str, cells)) + " |")
+    lines += [
+        "",
+        "The ablation (one ingredient removed at a time; default scenario; data "
+        "[`figures/F7_ablation.csv`](figures/F7_ablation.csv)):",
+        "",
+        "| variant | final throughput (Mb) [95 % CI] | seeds | share of greedy [95 % CI] |",
+        "|---|---|---|---|",
+        *(
+            f"| {row['label']} | {_fmt_final(row)} | {row['n_seeds']} | {_fmt_share(row)} |"
+            for row in info.extra["ablation"]
+        ),
+        "",
+        *_regression_lines(docs_dir),
+        *_figure_section(info, results, budget, seeds, f4),
+        *_commands("L", results, budget, seeds, f4),
+    ]
+    return lines
+
+
 def _definitions() -> list[str]:
     margin = f"{EQUIVALENCE_MARGIN:.0%}"
     return [
@@ -577,6 +677,7 @@ def write_report(
         *_definitions(),
         *_losses_section(results, docs_dir),
         *_commands("D1", results, budget, seeds, f4_seeds),
+        *_sdqn_plus_section(infos, results, docs_dir, budget, seeds, f4_seeds),
         "## Figures",
         "",
     ]

@@ -441,9 +441,9 @@ def test_validation_budget_plays_the_validation_episodes_never_the_evaluation_on
 def test_ladder_rungs_add_one_difficulty_each() -> None:
     """L0 γ = 0, mean channel, one map; L1 + fading; L2 + γ > 0; L3 the default scenario."""
     rungs = {s.variant: s for s in campaign.RUNS if s.figure == "L" and s.kind == "train"}
-    l0, l1, l2, l3 = (rungs[f"sdqn_plus_L{i}"] for i in range(4))
+    l0, l1, l2 = (rungs[f"sdqn_plus_L{i}"] for i in range(3))
     assert (l0.params, l0.env_kwargs) == ({"gamma": 0.0}, {"fading": False, "map_seed": 7})
     assert (l1.params, l1.env_kwargs) == ({"gamma": 0.0}, {"map_seed": 7})
     assert (l2.params, l2.env_kwargs) == ({}, {"map_seed": 7})
-    assert (l3.params, l3.env_kwargs) == ({}, {})
+    assert "sdqn_plus_L3" not in rungs and "F7/sdqn_plus" in campaign.FIGURE_RUNS["L"]  # L3 is SDQN+ itself
     assert all(s.algo == "sdqn_plus" for s in rungs.values())
