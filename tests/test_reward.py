@@ -41,3 +41,45 @@ def test_candidate_rates_match_stepping_each_action_from_a_copy():
         np.testing.assert_allclose(row / 1e3, info["user_rates_kbps"], rtol=1e-12)
     env.__dict__.update(state)
     np.testing.assert_allclose(rates_bps(env.cfg, env.sim.links()).shape, (6,))
+
+
+def test_candidate_rewards_and_action_mean_potential_hand_values():
+    from envs.uav_noma.reward import action_mean_potential, candidate_rewards
+
+    rates = np.array([[200.0, 300.0], [100.0, 50.0]])  # bit/s; only the first meets R_QoS = 150 for all
+    # λ = (0, 1): 0.1 · (0.5 kb/s, 0.15 kb/s) / (1, 2)
+    np.testing.assert_allclose(candidate_rewards(rates, 150.0, 0.1), [0.05, 0.0075])
+    assert action_mean_potential(rates, 150.0, 0.1) == pytest.approx(0.02875)
+    # no candidate meets QoS: λ never rises (eq. 26's "no action satisfies QoS")
+    np.testing.assert_allclose(candidate_rewards(rates, 1e6, 1.0), [0.5, 0.15])
+
+
+@pytest.mark.parametrize("shaping", ["action_mean", "mean_rate"])
+def test_shaping_is_potential_based_the_discounted_return_moves_by_minus_phi_of_the_start(shaping):
+    """Σ_k γ^k r'_k = Σ_k γ^k r_k − Φ(s_0) exactly (Φ = 0 at the end): the optimal policies are kept."""
+    gamma, kwargs = 0.9, {"duration_s": 8.0, "n_uavs": 2, "n_users": 4}
+    plain = UAVNomaEnv(**kwargs)
+    shaped = UAVNomaEnv(**kwargs, reward_shaping=shaping, shaping_gamma=gamma, shaping_scale=3.0)
+    obs, _ = plain.reset(seed=4)
+    shaped.reset(seed=4)
+    phi_0 = shaped._potential()
+    rng = np.random.default_rng(0)
+    plain_return = shaped_return = 0.0
+    for k in range(16):
+        action = int(rng.choice(np.flatnonzero(obs["action_mask"])))
+        obs, r, terminated, _, info = plain.step(action)
+        _, r_shaped, shaped_terminated, _, shaped_info = shaped.step(action)
+        assert shaped_info["throughput_mb"] == info["throughput_mb"]  # the true throughput is untouched
+        plain_return += gamma**k * r
+        shaped_return += gamma**k * r_shaped
+    assert terminated and shaped_terminated
+    assert shaped_return == pytest.approx(plain_return - phi_0, rel=1e-9, abs=1e-9)
+
+
+def test_bad_shaping_fields_are_rejected():
+    with pytest.raises(ValueError, match="reward_shaping='potential'"):
+        UAVNomaEnv(reward_shaping="potential")
+    with pytest.raises(ValueError, match="shaping_gamma=1.5"):
+        UAVNomaEnv(shaping_gamma=1.5)
+    with pytest.raises(ValueError, match="shaping_scale=0"):
+        UAVNomaEnv(shaping_scale=0)

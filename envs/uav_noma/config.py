@@ -15,7 +15,7 @@ from typing import Any
 
 ACCESS_SCHEMES = ("noma", "oma")
 CHANNEL_MODELS = ("3gpp", "paper")
-REWARD_SHAPINGS = ("none", "action_mean")
+REWARD_SHAPINGS = ("none", "action_mean", "mean_rate")
 
 
 @dataclass(frozen=True)
@@ -116,10 +116,14 @@ class ScenarioConfig:
     reward_scale: float = 0.1
     """Reward = reward_scale · R(t)[kb/s] / 2^λ."""
     reward_shaping: str = "none"
-    """``"none"`` (the paper) or ``"action_mean"``: potential-based shaping r + γ_s·Φ(s') − Φ(s) with
-    Φ = the mean reward over the acting UAV's valid actions (beyond the paper; it keeps the optimal
-    policies). ``info["throughput_mb"]`` stays the true throughput."""
+    """``"none"`` (the paper), ``"action_mean"`` or ``"mean_rate"``: potential-based shaping
+    r + γ_s·Φ(s') − Φ(s) (beyond the paper; it keeps the optimal policies) with Φ = the mean reward over
+    the acting UAV's valid actions, or Φ = ``shaping_scale`` × the mean-channel reward of the current
+    geometry. ``info["throughput_mb"]`` stays the true throughput."""
     shaping_gamma: float = 0.99
+    shaping_scale: float = 1.0
+    """``"mean_rate"`` only: Φ = shaping_scale · reward_scale · R̄(s), R̄ the mean-channel sum rate (kb/s)
+    of the current positions and gears; 1/(1 − γ) makes Φ the return of keeping it."""
     """γ_s of the shaping, per turn; equal to the learner's γ, the optimal policies are kept exactly."""
     observe_agent_index: bool = False
     """Add a ``"agent"`` key (Discrete(U)) to the observation: the acting UAV (independent-DQN baseline)."""
@@ -171,6 +175,7 @@ class ScenarioConfig:
             _fail("shaping_gamma", self.shaping_gamma, "a number in [0, 1]")
         if self.user_offset_scale_m is not None:
             _check_positive(self, "user_offset_scale_m")
+        _check_positive(self, "shaping_scale")
         _check_finite(self, "noise_psd_dbm_per_hz")
         _check_finite(self, "max_tx_power_dbm")
         for name, allowed in (

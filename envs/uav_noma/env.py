@@ -44,7 +44,13 @@ from envs.uav_noma.config import ScenarioConfig
 from envs.uav_noma.mobility import StreetMap, draw_destinations, make_street_map, plan_routes, positions_at
 from envs.uav_noma.noma import acting_uav_rates_bps
 from envs.uav_noma.observation import csi_of_snr, snr_db_of_gain, state_of_csi, user_offsets
-from envs.uav_noma.reward import LinkState, action_mean_potential, qos_penalty_exponent, reward
+from envs.uav_noma.reward import (
+    LinkState,
+    action_mean_potential,
+    mean_rate_potential,
+    qos_penalty_exponent,
+    reward,
+)
 
 _SEED_SPAN = 2**31 - 1
 _ALL_MOVES = np.arange(len(MOVES))
@@ -219,6 +225,7 @@ class UAVNomaEnv(gym.Env):
         if not 0 <= a < self.table.n_actions:
             raise ValueError(f"action={action!r} is invalid: expected an int in [0, {self.table.n_actions})")
         u, turn = self._turn, self._require_reset("step")
+        potential = self._potential() if cfg.reward_shaping != "none" else 0.0  # Φ(s), before the move
         row = int(turn.row_of[a])
         valid = row >= 0
         uav_gain = self._moved_gain[u]  # [7, K] g_{u,·} at each move's position, fixed within the time step
@@ -258,7 +265,6 @@ class UAVNomaEnv(gym.Env):
         else:
             self._turn = u + 1
         info["throughput_mb"] = self._throughput_bit / 1e6
-        potential = self._potential() if cfg.reward_shaping != "none" else 0.0
         self._start_turn()
         if cfg.reward_shaping != "none":
             next_potential = 0.0 if terminated else self._potential()
@@ -413,10 +419,12 @@ class UAVNomaEnv(gym.Env):
         return self._turn_candidates
 
     def _potential(self) -> float:
-        """Φ of this turn's state for ``reward_shaping`` (``envs.uav_noma.reward.action_mean_potential``)."""
+        """Φ of this turn's state for ``reward_shaping`` (``envs.uav_noma.reward``'s potentials)."""
+        cfg = self.cfg
+        if cfg.reward_shaping == "mean_rate":
+            return mean_rate_potential(cfg, self.sim.links(mean_channel=True), cfg.shaping_scale)
         if not len(self._turn_actions.mask.nonzero()[0]):
             return 0.0
-        cfg = self.cfg
         return action_mean_potential(self._candidate_rates(), cfg.qos_rate_bps, cfg.reward_scale)
 
     def _start_turn(self) -> None:

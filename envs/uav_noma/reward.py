@@ -115,6 +115,16 @@ def candidate_rewards(candidate_rates: np.ndarray, qos_rate_bps: float, reward_s
     return reward_scale * (candidate_rates.sum(axis=1) / 1e3) / 2.0**penalty
 
 
+def mean_rate_potential(cfg: ScenarioConfig, mean_links: LinkState, scale: float) -> float:
+    """Φ(s) = scale · reward_scale · R̄(s)[kb/s]: the mean-channel sum rate of the current geometry and gears.
+
+    Beyond the paper. With scale = 1/(1 − γ) it is the return of keeping today's mean rate forever, so
+    r + γ·Φ(s') − Φ(s) credits a move at once with the (discounted, lasting) change of the mean-channel
+    sum rate it causes, and fading does not enter Φ.
+    """
+    return scale * cfg.reward_scale * float(rates_bps(cfg, mean_links).sum()) / 1e3
+
+
 def action_mean_potential(candidate_rates: np.ndarray, qos_rate_bps: float, reward_scale: float) -> float:
     """Φ(s): the mean reward over the acting UAV's valid actions in turn state s (beyond the paper).
 
