@@ -79,7 +79,7 @@ def test_shaping_is_potential_based_the_discounted_return_moves_by_minus_phi_of_
 def test_bad_shaping_fields_are_rejected():
     with pytest.raises(ValueError, match="reward_shaping='potential'"):
         UAVNomaEnv(reward_shaping="potential")
-    with pytest.raises(ValueError, match="shaping_gamma=1.5"):
+    with pytest.raises(ValueError, match=r"shaping_gamma=1\.5"):
         UAVNomaEnv(shaping_gamma=1.5)
     with pytest.raises(ValueError, match="shaping_scale=0"):
         UAVNomaEnv(shaping_scale=0)
