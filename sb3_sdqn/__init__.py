@@ -5,6 +5,7 @@ Works on any Gymnasium env with a ``Discrete`` action space and a ``Dict`` obser
 ``action_masks()`` (the sb3-contrib protocol). Never imports the domain package ``envs``.
 """
 
+from sb3_sdqn import ppo  # noqa: F401  (registers MaskedObsPPO with the safe loader)
 from sb3_sdqn.callbacks import AtomicCheckpointCallback, InfoMetricsCallback, atomic_save, latest_checkpoint
 from sb3_sdqn.dqn import MaskedSharedDQN
 from sb3_sdqn.independent import (

@@ -24,6 +24,8 @@ from stable_baselines3.common.buffers import BaseBuffer, DictReplayBuffer
 from stable_baselines3.common.type_aliases import DictReplayBufferSamples
 from stable_baselines3.common.vec_env import VecNormalize
 
+from sb3_sdqn.registry import register_safe
+
 _MAX_RECENT = 4096  # acting agents remembered between training rounds
 
 
@@ -271,3 +273,7 @@ class PerAgentReplayBuffer(DictReplayBuffer):
             b.reset()
         self.drop_pending()
         self.recent_agents, self._n_sampled, self._n_rounds = [], 0, 0
+
+
+# On the safe loader's allow-list; zips saved before the move name sb3_sdqn.independent.
+register_safe(buffers=(PerAgentReplayBuffer,), former_modules=("sb3_sdqn.independent",))

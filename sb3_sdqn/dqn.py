@@ -33,6 +33,8 @@ from torch.nn import functional
 from sb3_sdqn.buffers import PerAgentReplayBuffer, check_agent_key
 from sb3_sdqn.masking import as_bool_mask, masked_argmax, masked_max, sample_valid
 from sb3_sdqn.policies import MASK_KEY, MaskedDQNPolicy, observation_mask
+from sb3_sdqn.registry import register_safe
+from sb3_sdqn.safe_load import load_safe
 from sb3_sdqn.threads import apply_num_threads, check_num_threads
 
 SelfMaskedSharedDQN = TypeVar("SelfMaskedSharedDQN", bound="MaskedSharedDQN")
@@ -303,8 +305,6 @@ class MaskedSharedDQN(DQN):
             a pickled field or class outside the allow-list, or does not fit ``env``.
         """
         if safe:
-            from sb3_sdqn.safe_load import load_safe  # safe_load imports this module
-
             return load_safe(path, cls, env=env, device=device, custom_objects=custom_objects, **kwargs)  # type: ignore[return-value,arg-type]
         return super().load(
             path,
@@ -338,3 +338,6 @@ class MaskedSharedDQN(DQN):
             reset_num_timesteps=reset_num_timesteps,
             progress_bar=progress_bar,
         )
+
+
+register_safe(MaskedSharedDQN, policies=(MaskedDQNPolicy,))  # on the safe loader's allow-list

@@ -35,6 +35,7 @@ from sb3_sdqn.buffers import PerAgentReplayBuffer, check_agent_key
 from sb3_sdqn.dqn import MaskedSharedDQN
 from sb3_sdqn.masking import masked_argmax
 from sb3_sdqn.policies import MaskedDQNPolicy, MaskedQNetwork, observation_mask
+from sb3_sdqn.registry import register_safe
 
 SelfIndependentDQN = TypeVar("SelfIndependentDQN", bound="IndependentDQN")
 
@@ -165,3 +166,6 @@ class IndependentDQN(MaskedSharedDQN):
         return super().learn(
             total_timesteps, callback, log_interval, tb_log_name, reset_num_timesteps, progress_bar
         )
+
+
+register_safe(IndependentDQN, policies=(IndependentDQNPolicy,))  # on the safe loader's allow-list

@@ -22,6 +22,7 @@ from torch import nn
 
 from sb3_sdqn.heads import BlockQHead
 from sb3_sdqn.masking import masked_argmax
+from sb3_sdqn.registry import register_safe
 
 MASK_KEY = "action_mask"
 
@@ -186,3 +187,6 @@ class MaskedDQNPolicy(DQNPolicy):
             actions = self._predict(obs_tensor, deterministic=deterministic, action_masks=masks)
         actions = actions.cpu().numpy().reshape(-1)
         return (actions if vectorized_env else actions.squeeze(axis=0)), state
+
+
+register_safe(kwarg_classes=(ObsKeysExtractor,))  # a policy_kwargs class the safe loader accepts

@@ -6,8 +6,13 @@ from typing import Any
 
 import numpy as np
 from sb3_contrib import MaskablePPO
+from sb3_contrib.common.maskable.policies import (
+    MaskableActorCriticPolicy,
+    MaskableMultiInputActorCriticPolicy,
+)
 
 from sb3_sdqn.policies import MASK_KEY
+from sb3_sdqn.registry import register_safe
 from sb3_sdqn.threads import apply_num_threads, check_num_threads
 
 
@@ -54,3 +59,7 @@ class MaskedObsPPO(MaskablePPO):
         if action_masks is not None:  # a copy: an env's mask is often read-only, which torch warns about
             action_masks = np.array(action_masks)
         return super().predict(observation, state, episode_start, deterministic, action_masks=action_masks)
+
+
+# On the safe loader's allow-list, and the default algorithm for these policies (over MaskablePPO).
+register_safe(MaskedObsPPO, policies=(MaskableActorCriticPolicy, MaskableMultiInputActorCriticPolicy))
