@@ -656,16 +656,27 @@ def _reference_lines(
     return frames
 
 
-def figure_f5(results: Results, out: Path) -> FigureInfo:
+def _schemes_figure(
+    results: Results, out: Path, name: str, title: str, learned: Sequence[str], references: Sequence[str]
+) -> tuple[dict[str, int], str]:
+    """Learning curves of ``learned`` with ``references`` as horizontal lines: ``<name>.png`` and ``.csv``.
+
+    :return: seeds per run key, and the budget's text.
+    """
     fig, ax = _figure(width=8.5, height=5.2)
-    data, counts = _curves(ax, results, F5_LEARNED)
+    data, counts = _curves(ax, results, learned)
     x_max = max([float(data["episode"].max())] if len(data) else [1.0])
-    frames = [data, *_reference_lines(ax, results, F5_REFERENCES, x_max, counts)]
-    title = "F5: trajectory / learning schemes"
+    frames = [data, *_reference_lines(ax, results, references, x_max, counts)]
     _finish_axes(ax, "training episode", CURVE_Y, title, not any(counts.values()))
     budget = budget_text(results.budget())
-    _save(fig, out / "F5.png", f"{budget}; {INTERVAL_FOOTER}; references: horizontal lines")
-    _write_csv(pd.concat(frames, ignore_index=True), out / "F5.csv")
+    _save(fig, out / f"{name}.png", f"{budget}; {INTERVAL_FOOTER}; references: horizontal lines")
+    _write_csv(pd.concat(frames, ignore_index=True), out / f"{name}.csv")
+    return counts, budget
+
+
+def figure_f5(results: Results, out: Path) -> FigureInfo:
+    title = "F5: trajectory / learning schemes"
+    counts, budget = _schemes_figure(results, out, "F5", title, F5_LEARNED, F5_REFERENCES)
     caption = (
         "**F5.** Evaluation throughput vs training episode of the learning schemes: independent DQN (one "
         "network "
@@ -733,15 +744,8 @@ def ladder_table(results: Results) -> pd.DataFrame:
 
 
 def figure_f7(results: Results, out: Path) -> FigureInfo:
-    fig, ax = _figure(width=8.5, height=5.2)
-    data, counts = _curves(ax, results, F7_LEARNED)
-    x_max = max([float(data["episode"].max())] if len(data) else [1.0])
-    frames = [data, *_reference_lines(ax, results, F7_REFERENCES, x_max, counts)]
     title = "F7: SDQN+ (beyond the paper)"
-    _finish_axes(ax, "training episode", CURVE_Y, title, not any(counts.values()))
-    budget = budget_text(results.budget())
-    _save(fig, out / "F7.png", f"{budget}; {INTERVAL_FOOTER}; references: horizontal lines")
-    _write_csv(pd.concat(frames, ignore_index=True), out / "F7.csv")
+    counts, budget = _schemes_figure(results, out, "F7", title, F7_LEARNED, F7_REFERENCES)
     ablation = ablation_table(results)
     _write_csv(ablation, out / "F7_ablation.csv")
     ladder = ladder_table(results)
