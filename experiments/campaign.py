@@ -194,6 +194,15 @@ SDQN_PLUS_ABLATIONS: dict[str, tuple[str, dict[str, Any], dict[str, Any]]] = {
     "no_dueling": ("the dueling head", {"policy_kwargs": {**SDQN_PLUS_HEAD, "branching": True}}, {}),
     "no_user_offsets": ("users' offsets in the state", {}, {"observe_user_offsets": False}),
 }
+SDQN_PLUS_CANDIDATES: dict[str, tuple[str, dict[str, Any], dict[str, Any]]] = {
+    # variant: (what replaces an ingredient, hyperparameter overrides, env overrides)
+    "mean_rate": (
+        "mean-rate potential (Φ = the mean-channel reward / (1 − γ)) instead of the action mean",
+        {},
+        {"reward_shaping": "mean_rate", "shaping_scale": 50.0},
+    ),
+}
+"""SDQN+ with one ingredient replaced by a candidate chosen on validation episodes (MODEL.md §14)."""
 """One ingredient of SDQN+ removed at a time (the ablation table of docs/RESULTS.md)."""
 
 
@@ -236,6 +245,19 @@ def _ladder_specs() -> list[RunSpec]:
 
 def _f7_specs() -> list[RunSpec]:
     specs = [RunSpec("F7", "sdqn_plus", "SDQN+", "train", "sdqn_plus")]
+    for name, (replaced, params, env_kwargs) in SDQN_PLUS_CANDIDATES.items():
+        specs.append(
+            RunSpec(
+                "F7",
+                f"sdqn_plus_{name}",
+                f"SDQN+ with {replaced}",
+                "train",
+                "sdqn_plus",
+                params=params,
+                env_kwargs=env_kwargs,
+                smoke=False,
+            )
+        )
     for name, (removed, params, env_kwargs) in SDQN_PLUS_ABLATIONS.items():
         specs.append(
             RunSpec(
