@@ -171,3 +171,14 @@ def test_bad_action_gap_is_rejected(alpha):
     env = make_vec_env(lambda: make_toy_env(), n_envs=1, seed=0)
     with pytest.raises(ValueError, match=r"action_gap=.*\[0, 1\)"):
         MaskedSharedDQN("MaskedDQNPolicy", env, action_gap=alpha)
+
+
+def test_probe_merges_overrides_into_the_sdqn_plus_config():
+    from experiments.probe import probe_config
+
+    hp, env_kwargs = probe_config(
+        {"env": {"reward_shaping": "none"}, "policy_kwargs": {"net_arch": [8]}, "gamma": 0.5}
+    )
+    assert env_kwargs["reward_shaping"] == "none" and env_kwargs["observe_user_offsets"] is True
+    assert hp["policy_kwargs"]["net_arch"] == [8] and hp["policy_kwargs"]["branching"] is True
+    assert hp["gamma"] == 0.5 and hp["bootstrap"] == "own_turn" and "n_timesteps" not in hp
