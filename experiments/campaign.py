@@ -508,7 +508,9 @@ def select_runs(
 
 def zoo_env_kwargs(algo: str) -> dict[str, Any]:
     """The ``env_kwargs`` of ``zoo_configs/<algo>.yml``."""
-    with open(ROOT / "zoo_configs" / f"{algo}.yml") as file:
+    from sb3_sdqn.zoo import config_path
+
+    with open(config_path(algo)) as file:
         config = yaml.safe_load(file)
     return dict(config[ENV_ID].get("env_kwargs") or {})
 

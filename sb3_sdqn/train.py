@@ -6,6 +6,8 @@ Every flag is rl-zoo3's (``python -m sb3_sdqn.train --help``); this module only
   choices (so ``python -m rl_zoo3.train --algo sdqn`` cannot work, MODEL.md §10);
 - swaps in :class:`sb3_sdqn.zoo.ExperimentManager` (rl-zoo3's, with the eval-env, checkpoint and
   resume fixes listed there);
+- without ``--conf-file``, uses this project's YAML of ``--algo`` (:func:`sb3_sdqn.zoo.config_path`,
+  installed with the package), where it has one; other algorithms keep rl-zoo3's own;
 - accepts ``--trained-agent latest``: the newest complete checkpoint of ``--algo`` on ``--env``
   under ``--log-folder`` (its replay buffer is loaded with it);
 - loads ``--trained-agent`` with the safe loader (:func:`sb3_sdqn.safe_load.load_safe`, nothing
@@ -17,10 +19,10 @@ Every flag is rl-zoo3's (``python -m sb3_sdqn.train --help``); this module only
   run up also removes the run folder it had created.
 
 The env package is not imported here (``sb3_sdqn`` never imports ``envs``): pass
-``--gym-packages envs``. Example::
+``--gym-packages envs``. Example (``--conf-file zoo_configs/sdqn.yml`` is the default)::
 
     python -m sb3_sdqn.train --algo sdqn --env UAVNoma-v0 --gym-packages envs \\
-        --conf-file zoo_configs/sdqn.yml -tb tb/sdqn --save-freq 16200 --save-replay-buffer
+        -tb tb/sdqn --save-freq 16200 --save-replay-buffer
 """
 
 from __future__ import annotations
@@ -37,7 +39,7 @@ import rl_zoo3.utils
 
 from sb3_sdqn import cli_checks, threads
 from sb3_sdqn.cli_checks import CLIError
-from sb3_sdqn.zoo import ExperimentManager, latest_run_checkpoint, register
+from sb3_sdqn.zoo import ExperimentManager, config_path, latest_run_checkpoint, register
 
 PROG = "sb3_sdqn.train"
 LATEST = "latest"
@@ -65,6 +67,22 @@ def resolve_latest(argv: Sequence[str]) -> list[str]:
         )
     print(f"Resuming from the latest checkpoint: {found}")
     return [*argv, "--trained-agent", str(found)]  # argparse keeps the last occurrence
+
+
+def with_default_config(argv: Sequence[str]) -> list[str]:
+    """``argv`` plus ``--conf-file <this project's YAML of --algo>`` when it names none and one exists.
+
+    Why: rl-zoo3's default is its own ``hyperparams/<algo>.yml``, which has no entry for this project's
+    algorithms, so an installed package would need the repository's relative path.
+    """
+    parser = argparse.ArgumentParser(add_help=False, allow_abbrev=False)
+    parser.add_argument("-conf", "--conf-file", default=None)
+    parser.add_argument("--algo", default="ppo")
+    known, _ = parser.parse_known_args(argv)
+    path = config_path(known.algo)
+    if known.conf_file is not None or not path.is_file():
+        return list(argv)
+    return [*argv, "--conf-file", str(path)]
 
 
 class _Parser(argparse.ArgumentParser):
@@ -164,6 +182,7 @@ def _train(argv: list[str]) -> None:
     unsafe = UNSAFE_FLAG in argv
     argv = [a for a in argv if a != UNSAFE_FLAG]
     register()
+    argv = with_default_config(argv)
     if {"-h", "--help"} & set(argv):
         print(f"{PROG}: also --trained-agent latest and {UNSAFE_FLAG}; rl-zoo3's flags follow.\n")
     else:

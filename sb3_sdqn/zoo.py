@@ -132,6 +132,26 @@ CONVERTERS: dict[str, Callable[[dict[str, Any]], dict[str, Any]]] = {
 }
 
 
+def config_dir() -> Path:
+    """The folder of the zoo YAMLs: the installed package ``zoo_configs`` (a checkout's ``zoo_configs/``)."""
+    import zoo_configs  # data only: ``<algo>.yml`` files beside an empty ``__init__.py``
+
+    return Path(zoo_configs.__file__).resolve().parent
+
+
+def config_path(algo: str) -> Path:
+    """The zoo YAML of ``algo`` (``zoo_configs/<algo>.yml``), the ``--conf-file`` used when none is given.
+
+    The path may not exist (an algorithm without a YAML, e.g. ``sb3dqn``); see :func:`config_algos`.
+    """
+    return config_dir() / f"{algo}.yml"
+
+
+def config_algos() -> list[str]:
+    """The ALGOs that have a zoo YAML, sorted."""
+    return sorted(p.stem for p in config_dir().glob("*.yml"))
+
+
 def register() -> None:
     """Add this project's algorithms, samplers and converters to rl-zoo3's lookup dicts.
 
