@@ -5,6 +5,8 @@ Works on any Gymnasium env with a ``Discrete`` action space and a ``Dict`` obser
 ``action_masks()`` (the sb3-contrib protocol). Never imports the domain package ``envs``.
 """
 
+__version__ = "0.1.0"  # the one place: pyproject.toml reads it (``dynamic = ["version"]``)
+
 from sb3_sdqn.callbacks import AtomicCheckpointCallback, InfoMetricsCallback, atomic_save, latest_checkpoint
 from sb3_sdqn.dqn import MaskedSharedDQN
 from sb3_sdqn.independent import (
@@ -29,6 +31,7 @@ __all__ = [
     "ObsKeysExtractor",
     "PerAgentReplayBuffer",
     "SafeLoadError",
+    "__version__",
     "atomic_save",
     "check_action_space",
     "latest_checkpoint",
