@@ -51,9 +51,12 @@ TUNE_TIMESTEPS ?= 54000
 N_EVALUATIONS ?= 5
 TUNE_EVAL_EPISODES ?= 3
 PYTEST_ARGS ?=
+# plot: training curves of ALGO's runs in LOG_DIR (reward) and TB_DIR/ALGO (throughput).
+PLOT ?= $(LOG_DIR)/$(ALGO)_training.png
+PLOT_WINDOW ?= 10
 
 # Reject an unknown ALGO before anything runs or is written.
-ifneq ($(filter train enjoy tune,$(MAKECMDGOALS)),)
+ifneq ($(filter train enjoy tune plot,$(MAKECMDGOALS)),)
 ifneq ($(words $(ALGO)) $(filter $(ALGO),$(ALGOS)),1 $(strip $(ALGO)))
 $(error unknown ALGO '$(ALGO)'; valid ALGOs (zoo_configs/*.yml): $(ALGOS))
 endif
@@ -62,7 +65,7 @@ endif
 ZOO_ARGS = --algo $(ALGO) --env $(ENV_ID) --gym-packages envs --device $(DEVICE) --num-threads $(THREADS) \
 	$(if $(filter-out 0,$(UNSAFE_LOAD)),--unsafe-load)
 
-.PHONY: help venv test lint format train tensorboard enjoy tune bench soak
+.PHONY: help venv test lint format train tensorboard enjoy tune plot bench soak
 
 help: ## list targets and variables
 	@echo "Targets:"
@@ -112,6 +115,10 @@ tune: $(VENV_STAMP) ## Optuna search for ALGO, study "<ALGO>_<ENV_ID>" in STORAG
 	$(PY) -m sb3_sdqn.tune $(ZOO_ARGS) --conf-file zoo_configs/$(ALGO).yml --log-folder $(LOG_DIR) \
 		--storage $(STORAGE) --n-trials $(N_TRIALS) --n-timesteps $(TUNE_TIMESTEPS) \
 		--n-evaluations $(N_EVALUATIONS) --eval-episodes $(TUNE_EVAL_EPISODES) $(ARGS)
+
+plot: $(VENV_STAMP) ## ALGO's training curves (throughput, reward per episode; runs overlaid) to PLOT
+	$(PY) -m sb3_sdqn.plot --algo $(ALGO) --env $(ENV_ID) --log-folder $(LOG_DIR) \
+		--tensorboard-log $(TB_DIR)/$(ALGO) --window $(PLOT_WINDOW) --out $(PLOT)
 
 bench: $(VENV_STAMP) ## env and learner speed benchmarks
 	$(PY) benchmarks/bench_env.py
