@@ -65,7 +65,7 @@ endif
 ZOO_ARGS = --algo $(ALGO) --env $(ENV_ID) --gym-packages envs --device $(DEVICE) --num-threads $(THREADS) \
 	$(if $(filter-out 0,$(UNSAFE_LOAD)),--unsafe-load)
 
-.PHONY: help venv test lint format train tensorboard enjoy tune plot bench soak
+.PHONY: help venv test wheel-test lint format train tensorboard enjoy tune plot bench soak
 
 help: ## list targets and variables
 	@echo "Targets:"
@@ -87,6 +87,9 @@ venv: $(VENV_STAMP) ## create .venv and install the package (reinstalls when pyp
 
 test: $(VENV_STAMP) ## run the test suite (fast tests; slow ones: PYTEST_ARGS='-m slow')
 	$(PY) -m pytest $(PYTEST_ARGS)
+
+wheel-test: $(VENV_STAMP) ## build the wheel, install it in a fresh venv (torch CPU first), train outside the repo
+	PY=$(PY) PYTHON=$(PYTHON) TORCH_SPEC="$(TORCH_SPEC)" bash .ci/wheel-test
 
 lint: $(VENV_STAMP) ## ruff check + format check
 	$(PY) -m ruff check .
