@@ -267,6 +267,7 @@ def regression_ceiling(
     from experiments.evaluation import VALIDATION_SEEDS
     from sb3_sdqn.heads import BlockQHead
 
+    torch.set_num_threads(1)  # a small network: one thread is fastest, and it shares the cores
     torch.manual_seed(seed)
     x, m, y = (torch.as_tensor(a) for a in _regression_data(n_episodes, seed))
     net = BlockQHead(x.shape[1], [128, 128], torch.nn.ReLU, y.shape[1], SDQN_PLUS_BLOCKS, True, True)

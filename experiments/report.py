@@ -555,6 +555,17 @@ def _sdqn_plus_section(
         greedy = f"{row['greedy_mb']:.2f}" if np.isfinite(row["greedy_mb"]) else "n/a"
         cells = (row["rung"], adds, _fmt_final(row), row["n_seeds"], greedy, _fmt_share(row))
         lines.append("| " + " | ".join(map(str, cells)) + " |")
+    failing = [r["rung"] for r in info.extra["ladder"] if r["n_seeds"] and not r["share_of_greedy"] >= 0.8]
+    if failing:
+        lines += [
+            "",
+            f"The lowest rung below 80 % of greedy is **{failing[0]}**"
+            + (
+                ": already greedy's own one-step problem fails, so the later rungs cannot pass either."
+                if failing[0] == "L0"
+                else "."
+            ),
+        ]
     lines += [
         "",
         "The ablation (one ingredient removed at a time; default scenario; data "
