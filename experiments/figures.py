@@ -696,7 +696,7 @@ def figure_f5(results: Results, out: Path) -> FigureInfo:
 
 
 # ---------------------------------------------------------------------- F7 (beyond the paper: SDQN+)
-F7_LEARNED = ("F1/sdqn", "F5/maskppo", "F7/sdqn_plus")
+F7_LEARNED = ("F1/sdqn", "F5/maskppo", "F7/sdqn_plus", "F7/sdqn_plus_mean_rate")
 F7_REFERENCES = ("F5/circular", "F5/random", "F5/greedy")
 F7_ABLATIONS = tuple(s.key for s in RUNS if s.figure == "F7" and s.key != "F7/sdqn_plus")
 LADDER_GREEDY = {"L0": "L/greedy_one_map_no_fading", "L1": "L/greedy_one_map", "L2": "L/greedy_one_map",
@@ -756,8 +756,8 @@ def figure_f7(results: Results, out: Path) -> FigureInfo:
         "**F7.** Evaluation throughput vs training episode of SDQN+ (zoo_configs/sdqn_plus.yml: "
         "own-turn bootstrapping, a branching dueling head, users' offsets at 1 per 50 m, cluster size and "
         "time-to-go in the state, action-mean potential shaping, Double DQN, Huber loss; MODEL.md §14), "
-        "the paper's SDQN and MaskablePPO; horizontal lines: circular, random and greedy on the same "
-        "episodes. Scenario: "
+        "SDQN+ with the mean-rate potential instead, the paper's SDQN and MaskablePPO; horizontal "
+        "lines: circular, random and greedy on the same episodes. Scenario: "
         f"{scenario_text('F1/sdqn')}. {budget}. {_seed_text({k: counts[k] for k in F7_LEARNED})}. Learned: "
         f"mean over training seeds, band {stats.INTERVAL_METHOD}; references: 95 % bootstrap CI over the "
         "evaluation episodes."
