@@ -17,8 +17,9 @@ move, keeps the previous power gear and is penalized (λ = 1).
 
 ## Rewards
 r = reward_scale · R(t)[kb/s] / 2^λ after the acting UAV's move, λ as in §8. With
-``reward_shaping="action_mean"``: r + γ_s·Φ(s') − Φ(s), Φ the mean reward over the acting UAV's valid
-actions (0 at the end), ``info["shaping"]`` the added term.
+``reward_shaping`` on: r + γ_s·Φ(s') − Φ(s), Φ the mean reward over the acting UAV's valid actions
+(``"action_mean"``) or the mean-channel reward of the geometry (``"mean_rate"``), 0 at the end;
+``info["shaping"]`` is the added term (MODEL.md §8).
 
 ## Episode end
 ``terminated=True`` at t = T (the service ends): T/Δt·U env steps. Never truncated by the env itself.
@@ -282,7 +283,7 @@ class UAVNomaEnv(gym.Env):
 
     @property
     def episode_length(self) -> int:
-        """Env steps (turns) in every episode: T/Δt time steps × U UAVs (DESIGN §2)."""
+        """Env steps (turns) in every episode: T/Δt time steps × U UAVs (MODEL.md §2)."""
         return self.cfg.n_steps * self.cfg.n_uavs
 
     def render(self) -> np.ndarray | None:
@@ -423,7 +424,7 @@ class UAVNomaEnv(gym.Env):
         cfg = self.cfg
         if cfg.reward_shaping == "mean_rate":
             return mean_rate_potential(cfg, self.sim.links(mean_channel=True), cfg.shaping_scale)
-        if not len(self._turn_actions.mask.nonzero()[0]):
+        if not self._turn_actions.move.size:  # no valid action (possible with out-of-box masking)
             return 0.0
         return action_mean_potential(self._candidate_rates(), cfg.qos_rate_bps, cfg.reward_scale)
 
