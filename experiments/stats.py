@@ -91,7 +91,8 @@ def mean_ci(values: Sequence[float] | np.ndarray) -> Estimate:
     return Estimate(float(x.mean()), low, high, x.size)
 
 
-def _ratio(a: np.ndarray, b: np.ndarray, axis: int = -1) -> np.ndarray:
+def ratio_of_means(a: np.ndarray, b: np.ndarray, axis: int = -1) -> np.ndarray:
+    """``mean(a)/mean(b) − 1`` along ``axis``: the one definition of every ratio claim (vectorized)."""
     return np.mean(a, axis=axis) / np.mean(b, axis=axis) - 1.0
 
 
@@ -108,7 +109,7 @@ def ratio_ci(a: Sequence[float] | np.ndarray, b: Sequence[float] | np.ndarray) -
         raise ValueError(f"a has {x.size} and b has {y.size} values: expected at least one each")
     if y.mean() == 0:
         raise ValueError(f"b={y!r} is invalid: its mean is 0, the ratio is undefined")
-    value = float(x.mean() / y.mean() - 1.0)
+    value = float(ratio_of_means(x, y))
     n = min(x.size, y.size)
     if n < 2:
         return Estimate(value, math.nan, math.nan, n)
@@ -116,7 +117,7 @@ def ratio_ci(a: Sequence[float] | np.ndarray, b: Sequence[float] | np.ndarray) -
         return Estimate(value, value, value, n)
     if np.any(y <= 0):  # a resample of b could have mean ≤ 0: the ratio would blow up
         raise ValueError(f"b={y!r} is invalid: ratio intervals need positive values")
-    low, high = _bootstrap((x, y), _ratio)
+    low, high = _bootstrap((x, y), ratio_of_means)
     return Estimate(value, low, high, n)
 
 
