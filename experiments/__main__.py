@@ -15,12 +15,13 @@ from pathlib import Path
 
 from experiments import campaign
 from experiments.figures import make_figures
+from experiments.registry import ROOT
 from experiments.report import write_report
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(add_help=False)
-    parser.add_argument("--docs", type=Path, default=campaign.ROOT / "docs")
+    parser.add_argument("--docs", type=Path, default=ROOT / "docs")
     parser.add_argument("--no-campaign", action="store_true")
     own, rest = parser.parse_known_args(sys.argv[1:] if argv is None else argv)
     if {"-h", "--help"} & set(rest):

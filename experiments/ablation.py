@@ -29,7 +29,6 @@ from __future__ import annotations
 import argparse
 import csv
 import dataclasses
-import json
 import types
 from pathlib import Path
 from typing import Any
@@ -333,10 +332,11 @@ def main() -> None:
     print(f"median move signal / fading noise: {np.median([r['ratio'] for r in snr]):.3f} ({len(snr)} turns)")
     _write_rows(snr, args.docs / "figures" / "reward_snr.csv")
     if args.q_run.is_dir():
-        from experiments.campaign import SPEC, zoo_env_kwargs
         from experiments.evaluation import load_model
+        from experiments.launch import zoo_env_kwargs
+        from experiments.results import read_spec
 
-        spec = json.loads((args.q_run / SPEC).read_text())
+        spec = read_spec(args.q_run)
         env_kwargs = {**zoo_env_kwargs(spec["algo"]), **spec["budget"]["env_kwargs"], **spec["env_kwargs"]}
         (final,) = args.q_run.glob("logs/*/*/UAVNoma-v0.zip")
         ranks = q_ranking(load_model(final, spec["algo"]), env_kwargs)

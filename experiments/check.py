@@ -3,7 +3,8 @@
 ``python -m experiments.check DOCS`` (``make figures-smoke`` runs it on the smoke output) exits 1 and
 lists the problems if a file is missing, a PNG does not decode, a CSV lacks its columns or holds a
 non-finite number where one is required, T1 lacks a claim, or ``RESULTS.md`` misses a figure. It checks
-form, not science: the numbers of a smoke campaign mean nothing.
+form, not science: the numbers of a smoke campaign mean nothing. What is expected (the figures, their
+columns, the claims) is :mod:`experiments.registry`'s; nothing here reads the results folder.
 """
 
 from __future__ import annotations
@@ -15,39 +16,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-FIGURES = ("F1", "F2", "F3", "F4", "F5", "F6", "F7")
+from experiments.registry import CLAIMS, CSV_COLUMNS, PLOTS
+
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 MIN_PNG_BYTES = 10_000
 CI = ("ci_low", "ci_high")
-COLUMNS: dict[str, tuple[str, ...]] = {
-    "F1": ("episode", "n_seeds", "mean", *CI, "variant", "label", "interval_over"),
-    "F2": ("checkpoint_episode", "t_s", "kind", "index", "x_m", "y_m", "z_m", "serving"),
-    "F3": ("t_s", "n_seeds", "mean", *CI, "variant", "label"),
-    "F4": (
-        "n_uavs",
-        "n_users",
-        "max_user_speed_mps",
-        "max_tx_power_dbm",
-        "n_seeds",
-        "mean",
-        *CI,
-        "policy",
-        "interval_over",
-    ),
-    "F5": ("episode", "n_seeds", "mean", *CI, "variant", "label", "interval_over"),
-    "F7": ("episode", "n_seeds", "mean", *CI, "variant", "label", "interval_over"),
-    "F6": (
-        "access",
-        "split_ratio",
-        "cluster_size",
-        "n_draws",
-        "mean_outage",
-        "min_outage",
-        "max_outage",
-        *CI,
-    ),
-    "T1": ("id", "claim", "paper", "measured", *CI, "verdict", "paper_in_ci", "n_a", "n_b"),
-}
 VERDICTS = {"holds", "does not hold", "inconclusive"}
 
 
@@ -104,12 +77,12 @@ def _check_csv(path: Path, name: str, strict: bool) -> list[str]:
         table = pd.read_csv(path)
     except pd.errors.EmptyDataError:
         return [f"{path}: empty file (no header)"]
-    missing = [c for c in COLUMNS[name] if c not in table.columns]
+    missing = [c for c in CSV_COLUMNS[name] if c not in table.columns]
     if missing:
         return [f"{path}: missing columns {missing}"]
     if table.empty:
         return [f"{path}: no rows"]
-    return _numeric_problems(str(path), table, COLUMNS[name], strict)
+    return _numeric_problems(str(path), table, CSV_COLUMNS[name], strict)
 
 
 def _check_t1(figures: Path, claims: list[str]) -> list[str]:
@@ -131,7 +104,7 @@ def _check_report(docs: Path, claims: list[str]) -> list[str]:
     if not path.is_file():
         return [f"{path}: missing"]
     text = path.read_text()
-    problems = [f"{path}: figure {f} not embedded" for f in FIGURES if f"](figures/{f}.png)" not in text]
+    problems = [f"{path}: figure {f} not embedded" for f in PLOTS if f"](figures/{f}.png)" not in text]
     problems += [f"{path}: T1 row {c} missing" for c in claims if f"| {c} |" not in text]
     for needle in ("channel='paper'", "Wall time of the campaign here", "python -m sb3_sdqn.train"):
         if needle not in text:
@@ -144,14 +117,12 @@ def check_outputs(docs: Path, strict: bool = True) -> list[str]:
 
     :param strict: also require finite intervals everywhere (a smoke campaign has ≥ 2 seeds per variant).
     """
-    from experiments.figures import CLAIMS
-
     figures = docs / "figures"
     claims = [c.id for c in CLAIMS]
     problems: list[str] = []
-    for name in FIGURES:
+    for name in PLOTS:
         problems += _check_png(figures / f"{name}.png")
-    for name in (*FIGURES, "T1"):
+    for name in (*PLOTS, "T1"):
         problems += _check_csv(figures / f"{name}.csv", name, strict)
     problems += _check_t1(figures, claims)
     problems += _check_report(docs, claims)

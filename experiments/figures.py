@@ -1,18 +1,11 @@
-"""Figures F1–F6 and the claims table T1 from a campaign's results (MODEL.md §11, §12).
+"""Figures F1–F7 and the claims table T1 from a campaign's results (MODEL.md §11, §12, §14).
 
-``python -m experiments.figures --results results --docs docs`` reads every finished run under
+``python -m experiments --no-campaign --docs docs`` (:func:`make_figures`) reads every finished run under
 ``results/`` and writes ``docs/figures/F<n>.png`` with the data behind each plot in ``F<n>.csv``, the
 table ``T1.csv`` / ``T1.md`` and ``figures.json`` (captions, budgets, the statistics the report quotes);
-:mod:`experiments.report` turns those into ``docs/RESULTS.md``. Nothing here trains or plays a policy.
-
-Per-seed numbers (the bootstrap's unit, :mod:`experiments.stats`):
-
-- *evaluation throughput* at a checkpoint: the mean over the fixed evaluation episodes;
-- *final throughput*: the mean of the evaluation points after 5/6 of the budget (episodes 260–300 of 300:
-  ε = 0 from episode 250 on, so these are the converged policy); a scripted policy's single evaluation;
-- *episodes to converge*: the first evaluation point whose trailing mean over 3 points reaches 90 % of
-  the run's final throughput;
-- *first-interval sum rate*: the final model's mean R(t) over t < T_r = 60 s (F3 traces).
+:mod:`experiments.report` turns those into ``docs/RESULTS.md``. Nothing here trains or plays a policy,
+and nothing here computes a statistic: the numbers are :mod:`experiments.metrics`' (its docstring defines
+them), the runs each figure reads are :data:`experiments.registry.FIGURE_RUNS`.
 
 Missing runs are not an error: a curve with fewer seeds says so in its legend, a missing variant is
 listed in the caption, and a figure without any data is still written (a note in the plot).
@@ -22,7 +15,6 @@ from __future__ import annotations
 
 import json
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -35,188 +27,49 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from experiments import stats
-from experiments.campaign import (
+from experiments.metrics import (
+    RECLUSTER_S,
+    F4Point,
+    ablation_table,
+    curve_stats,
+    evaluate_claim,
+    f4_reading,
+    ladder_table,
+    outage_table,
+    reference_estimate,
+    reference_samples,
+    seed_samples,
+    trace_stats,
+)
+from experiments.registry import (
+    CLAIMS,
+    CSV_COLUMNS,
     DEFAULT_SCENARIO,
-    DONE,
+    F1_KEYS,
+    F3_KEYS,
     F4_POLICIES,
     F4_POWERS_DBM,
     F4_SCENARIOS,
     F4_SPEEDS_MPS,
-    FINAL_FRACTION,
-    META,
-    RUNS,
+    F5_LEARNED,
+    F5_REFERENCES,
+    F7_ABLATIONS,
+    F7_LEARNED,
+    F7_REFERENCES,
+    GREEDY,
+    LADDER,
+    OUTAGE,
+    SDQN,
+    SDQN_PLUS,
     SPECS,
+    budget_text,
     f4_key,
+    ladder_key,
 )
-from experiments.check import COLUMNS
-
-CONVERGENCE_LEVEL = 0.9
-CONVERGENCE_WINDOW = 3
-EQUIVALENCE_MARGIN = 0.10
-"""|relative change| below which "no learning" counts as no change (claim C10)."""
-RECLUSTER_S = 60.0
-PAPER_EPISODES = 300
-
-
-# ---------------------------------------------------------------------- reading results
-@dataclass(frozen=True)
-class RunData:
-    """One finished run: its metadata and evaluation files."""
-
-    seed: int
-    meta: dict[str, Any]
-    folder: Path
-
-    @property
-    def curve(self) -> pd.DataFrame:
-        return pd.read_csv(self.folder / "eval_curve.csv")
-
-    @property
-    def episodes(self) -> int:
-        return int(self.meta["budget"]["episodes"])
-
-    def table(self, name: str) -> pd.DataFrame | None:
-        path = self.folder / name
-        return pd.read_csv(path) if path.is_file() else None
-
-
-@dataclass
-class Results:
-    """Every finished run under a results folder, by run key ``<figure>/<variant>``."""
-
-    root: Path
-    runs: dict[str, list[RunData]] = field(default_factory=dict)
-
-    @classmethod
-    def load(cls, root: Path) -> Results:
-        found: dict[str, list[RunData]] = {}
-        for done in sorted(root.glob(f"*/*/seed*/{DONE}")):
-            folder = done.parent
-            meta = json.loads((folder / META).read_text())
-            key = f"{meta['figure']}/{meta['variant']}"
-            found.setdefault(key, []).append(RunData(int(meta["seed"]), meta, folder))
-        for runs in found.values():
-            runs.sort(key=lambda r: r.seed)
-        return cls(root, found)
-
-    def get(self, key: str) -> list[RunData]:
-        return self.runs.get(key, [])
-
-    def budget(self) -> dict[str, Any] | None:
-        for runs in self.runs.values():
-            return runs[0].meta["budget"]
-        return None
-
-
-def final_throughput(run: RunData) -> float:
-    """Mean evaluation throughput over the points after 5/6 of the budget (the only point if scripted)."""
-    curve = run.curve
-    late = curve[curve["episode"] > FINAL_FRACTION * run.episodes + 1e-9]
-    rows = late if len(late) else curve.tail(1)
-    return float(rows["mean_throughput_mb"].mean())
-
-
-def convergence_episode(run: RunData) -> float:
-    """First evaluation episode whose trailing 3-point mean reaches 90 % of the final throughput."""
-    curve = run.curve
-    trailing = curve["mean_throughput_mb"].rolling(CONVERGENCE_WINDOW, min_periods=1).mean()
-    reached = curve["episode"][trailing >= CONVERGENCE_LEVEL * final_throughput(run)]
-    return float(reached.iloc[0]) if len(reached) else float(curve["episode"].iloc[-1])
-
-
-def first_interval_rate(run: RunData) -> float:
-    """The final model's mean sum rate R(t) over t < 60 s, all evaluation episodes (kb/s)."""
-    trace = run.table("trace.csv")
-    if trace is None:
-        raise ValueError(f"{run.folder}: no trace.csv")
-    early = trace[trace["t_s"] < RECLUSTER_S].drop(columns="t_s")
-    return float(early.to_numpy().mean())
-
-
-def first_throughput(run: RunData) -> float:
-    """Evaluation throughput at the first evaluation point (before learning starts)."""
-    return float(run.curve["mean_throughput_mb"].iloc[0])
-
-
-def throughput_at(run: RunData, episode: float) -> float:
-    """Evaluation throughput at the evaluation point nearest to ``episode``."""
-    curve = run.curve
-    row = (curve["episode"] - episode).abs().idxmin()
-    return float(curve.loc[row, "mean_throughput_mb"])
-
-
-def per_seed(runs: Sequence[RunData], metric: Callable[[RunData], float]) -> np.ndarray:
-    return np.array([metric(r) for r in runs], dtype=float)
-
-
-def learning_gain(runs: Sequence[RunData]) -> stats.Estimate:
-    """Final throughput vs the first evaluation point (the untrained network), paired by seed."""
-    final = per_seed(runs, final_throughput)
-    first = per_seed(runs, first_throughput)
-    return stats.statistic_ci((final, first), _ratio_of_means, paired=True)
-
-
-def learned(runs: Sequence[RunData]) -> bool:
-    """Whether the learning gain's 95 % CI lies above 0 (needs ≥ 2 seeds)."""
-    gain = learning_gain(runs)
-    return gain.has_ci and gain.low > 0
-
-
-def curve_stats(runs: Sequence[RunData]) -> pd.DataFrame:
-    """Mean and 95 % CI over seeds at every evaluation episode that all runs have."""
-    if not runs:
-        return pd.DataFrame(columns=["episode", "n_seeds", "mean", "ci_low", "ci_high"])
-    table = pd.concat(
-        [r.curve.set_index("episode")["mean_throughput_mb"].rename(r.seed) for r in runs], axis=1
-    )
-    table = table.dropna()
-    rows = []
-    for episode, values in table.iterrows():
-        est = stats.mean_ci(values.to_numpy())
-        rows.append([float(episode), est.n, est.value, est.low, est.high])
-    return pd.DataFrame(rows, columns=["episode", "n_seeds", "mean", "ci_low", "ci_high"])
-
-
-def eval_episode_values(run: RunData) -> np.ndarray:
-    """Per-evaluation-episode throughputs of a run's (single) evaluation point."""
-    curve = run.curve
-    return curve.filter(like="seed").iloc[-1].to_numpy(dtype=float)
-
-
-def seed_samples(runs: Sequence[RunData]) -> tuple[dict[int, float], str]:
-    """Final throughput (Mb) by seed, and what the samples are."""
-    return {r.seed: final_throughput(r) for r in runs}, "seeds"
-
-
-def reference_samples(runs: Sequence[RunData]) -> tuple[dict[int, float], str]:
-    """A scripted policy's final throughputs (Mb): by seed if it has several, else by evaluation episode
-    (one run of a deterministic policy)."""
-    if len(runs) >= 2:
-        return seed_samples(runs)
-    return dict(enumerate(eval_episode_values(runs[0]).tolist())), "evaluation episodes"
-
-
-def reference_estimate(runs: Sequence[RunData]) -> tuple[stats.Estimate, str]:
-    """A scripted policy's throughput: CI over seeds if it has several, else over the evaluation episodes."""
-    samples, over = reference_samples(runs)
-    return stats.mean_ci(list(samples.values())), over
+from experiments.results import OUTAGE_CSV, FigureInfo, Results
 
 
 # ---------------------------------------------------------------------- plotting helpers
-@dataclass
-class FigureInfo:
-    """What the report needs to know about one written figure."""
-
-    id: str
-    title: str
-    caption: str
-    png: str
-    csv: str
-    runs: dict[str, int]
-    """Run key → seeds found."""
-    extra: dict[str, Any] = field(default_factory=dict)
-
-
 def _figure(ncols: int = 1, width: float = 7.5, height: float = 4.8) -> tuple[Figure, Any]:
     """An Agg figure outside pyplot's global state."""
     fig = Figure(figsize=(width, height), dpi=110)
@@ -245,17 +98,6 @@ def _no_data(ax: Any, what: str) -> None:
 
 def _label(key: str, n: int) -> str:
     return f"{SPECS[key].label} (n={n})"
-
-
-def budget_text(budget: Mapping[str, Any] | None) -> str:
-    """One line naming a campaign budget (episodes, episode length, evaluation)."""
-    if budget is None:
-        return "no finished runs"
-    duration = budget.get("env_kwargs", {}).get("duration_s", 180.0)
-    return (
-        f"budget '{budget['name']}': {budget['episodes']} training episodes of {duration:g} s, an evaluation "
-        f"every {budget['eval_every']} episodes on the {budget['n_eval_episodes']} fixed evaluation episodes"
-    )
 
 
 def _seed_text(counts: Mapping[str, int]) -> str:
@@ -323,9 +165,6 @@ INTERVAL_FOOTER = f"line: mean over seeds; band: {stats.INTERVAL_METHOD}"
 
 
 # ---------------------------------------------------------------------- F1
-F1_KEYS = ("F1/sdqn", "F1/sdqn_oma", "F1/sdqn_lr0.01", "F1/sdqn_oma_lr0.01")
-
-
 def figure_f1(results: Results, out: Path) -> FigureInfo:
     fig, ax = _figure()
     data, counts = _curves(ax, results, F1_KEYS)
@@ -338,7 +177,7 @@ def figure_f1(results: Results, out: Path) -> FigureInfo:
         "**F1.** Evaluation throughput (Σ_t R(t) of a test episode, mean over the fixed evaluation "
         "episodes) "
         f"vs training episode for SDQN with NOMA and with OMA (FDMA), at the paper's learning rates 1e-3 "
-        f"and 1e-2 (same hyperparameters otherwise). Scenario: {scenario_text('F1/sdqn')}. {budget}. "
+        f"and 1e-2 (same hyperparameters otherwise). Scenario: {scenario_text(SDQN)}. {budget}. "
         f"{_seed_text(counts)}. Line: mean over training seeds; band: {stats.INTERVAL_METHOD}."
     )
     return FigureInfo("F1", title, caption, "F1.png", "F1.csv", counts)
@@ -367,17 +206,14 @@ def _street_bands(ax: Any, area_m: float = 1000.0, pitch_m: float = 100.0, width
 
 
 def figure_f2(results: Results, out: Path) -> FigureInfo:
-    runs = [r for r in results.get("F1/sdqn") if len(list(r.folder.glob("trajectory_ep*.csv"))) >= 2]
+    runs = [r for r in results.get(SDQN) if len(r.trajectories()) >= 2]
     fig, (plan, height) = _figure(ncols=2, width=11.0, height=5.0)
     title = "F2: trajectory of a UAV serving a 2-user cluster"
-    counts = {"F1/sdqn": len(runs)}
+    counts = {SDQN: len(runs)}
     rows, extra = [], {}
     if runs:
         run = runs[0]
-        files = sorted(
-            run.folder.glob("trajectory_ep*.csv"), key=lambda p: float(p.stem[len("trajectory_ep") :])
-        )
-        tables = {float(p.stem[len("trajectory_ep") :]): pd.read_csv(p) for p in files[:2]}
+        tables = {episode: pd.read_csv(path) for episode, path in run.trajectories()[:2]}
         early_ep, later_ep = sorted(tables)
         uav, users, steps_two = _f2_pick(tables[later_ep])
         _street_bands(plan)
@@ -441,28 +277,12 @@ def figure_f2(results: Results, out: Path) -> FigureInfo:
         "**F2.** Plan view (a) and altitude profile (b) in the first evaluation episode (seed 10000) of "
         f"{what}, "
         f"flown by {models} (the paper's 100 and 250 of 300, scaled to the budget). Scenario: "
-        f"{scenario_text('F1/sdqn')}. {budget_text(budget)}. One seed (a trajectory, not a statistic)."
+        f"{scenario_text(SDQN)}. {budget_text(budget)}. One seed (a trajectory, not a statistic)."
     )
     return FigureInfo("F2", title, caption, "F2.png", "F2.csv", counts, extra)
 
 
 # ---------------------------------------------------------------------- F3
-F3_KEYS = ("F1/sdqn", "F3/sdqn_norecluster", "F3/mutual")
-
-
-def trace_stats(runs: Sequence[RunData]) -> pd.DataFrame:
-    """Sum rate per time step: per seed the mean over evaluation episodes, then mean and CI over seeds."""
-    traces = [t for r in runs if (t := r.table("trace.csv")) is not None]
-    if not traces:
-        return pd.DataFrame(columns=["t_s", "n_seeds", "mean", "ci_low", "ci_high"])
-    per_seed_rate = np.stack([t.drop(columns="t_s").to_numpy().mean(axis=1) for t in traces])  # [seeds, T]
-    rows = []
-    for i, t in enumerate(traces[0]["t_s"]):
-        est = stats.mean_ci(per_seed_rate[:, i])
-        rows.append([float(t), est.n, est.value, est.low, est.high])
-    return pd.DataFrame(rows, columns=["t_s", "n_seeds", "mean", "ci_low", "ci_high"])
-
-
 def figure_f3(results: Results, out: Path) -> FigureInfo:
     fig, ax = _figure()
     data, counts = _curves(ax, results, F3_KEYS, trace_stats, x="t_s")
@@ -481,57 +301,13 @@ def figure_f3(results: Results, out: Path) -> FigureInfo:
         "re-clustering every 60 s (vertical dashed lines: t = 60 and 120 s), SDQN with the t = 0 clusters "
         "kept, and mutual learning "
         f"(shared DQN, equal clusters of K/U = 2). Per seed, R(t) is averaged over the fixed evaluation "
-        f"episodes. Scenario: {scenario_text('F1/sdqn')}. {budget}. {_seed_text(counts)}. Line: mean over "
+        f"episodes. Scenario: {scenario_text(SDQN)}. {budget}. {_seed_text(counts)}. Line: mean over "
         f"training seeds; band: {stats.INTERVAL_METHOD}."
     )
     return FigureInfo("F3", title, caption, "F3.png", "F3.csv", counts)
 
 
 # ---------------------------------------------------------------------- F4
-F4Point = tuple[int, int, float, float]
-"""(U, K, V_max in m/s, P_max in dBm)."""
-
-
-def _f4_power_means(by_sample: Mapping[float, Mapping[int, float]]) -> np.ndarray:
-    """Per sample, the mean over speeds; only samples present at every speed (else the means mix speeds)."""
-    common = set.intersection(*(set(v) for v in by_sample.values())) if by_sample else set()
-    return np.array([np.mean([v[s] for v in by_sample.values()]) for s in sorted(common)], dtype=float)
-
-
-def f4_reading(values: Mapping[F4Point, Mapping[int, float]]) -> str:
-    """What one policy's F4 curves show, in numbers: the change from the slowest to the fastest users per
-    P_max, and the higher vs the lower P_max (per sample, averaged over the speeds), per (U, K); ratios of
-    means with 95 % CIs.
-
-    :param values: per point, the final throughput (Mb) of each sample (a seed, or an evaluation episode
-        for a deterministic reference).
-    """
-    slow, fast = min(F4_SPEEDS_MPS), max(F4_SPEEDS_MPS)
-    low_p, high_p = min(F4_POWERS_DBM), max(F4_POWERS_DBM)
-    parts = []
-    for n_uavs, n_users in F4_SCENARIOS:
-
-        def at(speed: float, power: float, u: int = n_uavs, k: int = n_users) -> Mapping[int, float]:
-            return values.get((u, k, speed, power), {})
-
-        terms = []
-        for power in F4_POWERS_DBM:
-            if at(fast, power) and at(slow, power):
-                change = stats.ratio_ci(list(at(fast, power).values()), list(at(slow, power).values()))
-                terms.append(
-                    f"V_max {fast:g} vs {slow:g} m/s at {power:g} dBm: {stats.format_ci(change, True)}"
-                )
-        if all(at(v, p) for v in F4_SPEEDS_MPS for p in (low_p, high_p)):
-            high = _f4_power_means({v: at(v, high_p) for v in F4_SPEEDS_MPS})
-            low = _f4_power_means({v: at(v, low_p) for v in F4_SPEEDS_MPS})
-            if high.size and low.size:
-                change = stats.ratio_ci(high, low)
-                terms.append(f"P_max {high_p:g} vs {low_p:g} dBm: {stats.format_ci(change, True)}")
-        if terms:
-            parts.append(f"(U, K) = ({n_uavs}, {n_users}): " + ", ".join(terms))
-    return "; ".join(parts)
-
-
 def _plot_f4_curve(
     ax: Any, points: Sequence[tuple[float, stats.Estimate]], policy: str, power: float
 ) -> None:
@@ -588,7 +364,7 @@ def figure_f4(results: Results, out: Path) -> FigureInfo:
         _finish_axes(
             ax, "maximum user speed V_max (m/s)", "final test throughput (Mb, log scale)", title, not rows
         )
-    data = pd.DataFrame(rows, columns=[*COLUMNS["F4"], "variant"])
+    data = pd.DataFrame(rows, columns=[*CSV_COLUMNS["F4"], "variant"])
     budget = budget_text(results.budget())
     _save(fig, out / "F4.png", f"{budget}; error bars: {stats.INTERVAL_METHOD}")
     _write_csv(data, out / "F4.csv")
@@ -620,10 +396,6 @@ def figure_f4(results: Results, out: Path) -> FigureInfo:
 
 
 # ---------------------------------------------------------------------- F5
-F5_LEARNED = ("F5/dqn", "F5/sdqn2d", "F3/mutual", "F5/sdqn_nomask", "F1/sdqn", "F5/maskppo")
-F5_REFERENCES = ("F5/circular", "F5/greedy", "F5/random")
-
-
 def _reference_lines(
     ax: Any, results: Results, keys: Sequence[str], x_max: float, counts: dict[str, int]
 ) -> list[pd.DataFrame]:
@@ -650,7 +422,7 @@ def _reference_lines(
             table,
             f"{SPECS[key].label} (CI over {over})",
             ls=style,
-            color="0.3" if key != "F5/greedy" else "k",
+            color="0.3" if key != GREEDY else "k",
         )
         frames.append(table.assign(variant=key, label=SPECS[key].label, interval_over=over))
     return frames
@@ -687,7 +459,7 @@ def figure_f5(results: Results, out: Path) -> FigureInfo:
         f"env and budget; horizontal lines: the scripted references circular (100 m round the cluster "
         "centroid), greedy (one-step look-ahead on the mean channel, the model-based reference) and random "
         "valid "
-        f"actions, evaluated on the same episodes. Scenario: {scenario_text('F1/sdqn')}. {budget}. "
+        f"actions, evaluated on the same episodes. Scenario: {scenario_text(SDQN)}. {budget}. "
         f"{_seed_text(counts)}. Learned: mean over training seeds, band {stats.INTERVAL_METHOD}; "
         "deterministic "
         f"references (one run): band = 95 % bootstrap CI over the evaluation episodes."
@@ -696,53 +468,6 @@ def figure_f5(results: Results, out: Path) -> FigureInfo:
 
 
 # ---------------------------------------------------------------------- F7 (beyond the paper: SDQN+)
-F7_LEARNED = ("F1/sdqn", "F5/maskppo", "F7/sdqn_plus", "F7/sdqn_plus_mean_rate")
-F7_REFERENCES = ("F5/circular", "F5/random", "F5/greedy")
-F7_ABLATIONS = tuple(s.key for s in RUNS if s.figure == "F7" and s.key != "F7/sdqn_plus")
-LADDER_GREEDY = {"L0": "L/greedy_one_map_no_fading", "L1": "L/greedy_one_map", "L2": "L/greedy_one_map",
-                 "L3": "F5/greedy"}  # fmt: skip
-"""The greedy reference on each rung's env (γ does not change a one-step look-ahead)."""
-
-
-def _share_row(key: str, runs: Sequence[RunData], greedy: Sequence[RunData]) -> dict[str, Any]:
-    """Final throughput (mean, CI over seeds) and its share of greedy's (ratio CI), one table row."""
-    final = stats.mean_ci(per_seed(runs, final_throughput)) if runs else None
-    share = None
-    if runs and greedy:
-        samples, _ = reference_samples(greedy)
-        share = stats.ratio_ci(per_seed(runs, final_throughput), list(samples.values()))
-    return {
-        "variant": key,
-        "label": SPECS[key].label,
-        "n_seeds": len(runs),
-        "final_mb": final.value if final else np.nan,
-        "final_ci_low": final.low if final else np.nan,
-        "final_ci_high": final.high if final else np.nan,
-        "share_of_greedy": share.value + 1 if share else np.nan,
-        "share_ci_low": share.low + 1 if share else np.nan,
-        "share_ci_high": share.high + 1 if share else np.nan,
-    }
-
-
-def ablation_table(results: Results) -> pd.DataFrame:
-    """SDQN+, the paper's SDQN and SDQN+ with one ingredient removed: final throughput and share of greedy."""
-    greedy = results.get("F5/greedy")
-    keys = ("F7/sdqn_plus", *F7_ABLATIONS, "F1/sdqn")
-    return pd.DataFrame([_share_row(k, results.get(k), greedy) for k in keys])
-
-
-def ladder_table(results: Results) -> pd.DataFrame:
-    """SDQN+ on each rung of the ladder (MODEL.md §14.2) beside greedy on the same env."""
-    rows = []
-    for rung, greedy_key in LADDER_GREEDY.items():
-        key = "F7/sdqn_plus" if rung == "L3" else f"L/sdqn_plus_{rung}"  # L3: the default scenario
-        greedy = results.get(greedy_key)
-        row = _share_row(key, results.get(key), greedy)
-        row["greedy_mb"] = reference_estimate(greedy)[0].value if greedy else np.nan
-        rows.append({"rung": rung, **row})
-    return pd.DataFrame(rows)
-
-
 def figure_f7(results: Results, out: Path) -> FigureInfo:
     title = "F7: SDQN+ (beyond the paper)"
     counts, budget = _schemes_figure(results, out, "F7", title, F7_LEARNED, F7_REFERENCES)
@@ -750,7 +475,7 @@ def figure_f7(results: Results, out: Path) -> FigureInfo:
     _write_csv(ablation, out / "F7_ablation.csv")
     ladder = ladder_table(results)
     _write_csv(ladder, out / "ladder.csv")
-    for key in (*F7_ABLATIONS, *(f"L/sdqn_plus_{r}" for r in LADDER_GREEDY if r != "L3")):
+    for key in (*F7_ABLATIONS, *(ladder_key(r) for r in LADDER if ladder_key(r) != SDQN_PLUS)):
         counts[key] = len(results.get(key))
     caption = (
         "**F7.** Evaluation throughput vs training episode of SDQN+ (zoo_configs/sdqn_plus.yml: "
@@ -758,7 +483,7 @@ def figure_f7(results: Results, out: Path) -> FigureInfo:
         "time-to-go in the state, action-mean potential shaping, Double DQN, Huber loss; MODEL.md §14), "
         "SDQN+ with the mean-rate potential instead, the paper's SDQN and MaskablePPO; horizontal "
         "lines: circular, random and greedy on the same episodes. Scenario: "
-        f"{scenario_text('F1/sdqn')}. {budget}. {_seed_text({k: counts[k] for k in F7_LEARNED})}. Learned: "
+        f"{scenario_text(SDQN)}. {budget}. {_seed_text({k: counts[k] for k in F7_LEARNED})}. Learned: "
         f"mean over training seeds, band {stats.INTERVAL_METHOD}; references: 95 % bootstrap CI over the "
         "evaluation episodes."
     )
@@ -767,21 +492,10 @@ def figure_f7(results: Results, out: Path) -> FigureInfo:
 
 
 # ---------------------------------------------------------------------- F6
-def _outage_table(outage: pd.DataFrame | None) -> pd.DataFrame:
-    rows = []
-    groups = [] if outage is None else outage.groupby(["access", "split_ratio", "cluster_size"])
-    for (access, rho, n), group in groups:
-        values = group["worst_user_outage"].to_numpy()
-        est = stats.mean_ci(values)
-        rows.append([access, rho, n, len(values), est.value, values.min(), values.max(), est.low, est.high])
-    columns = ["access", "split_ratio", "cluster_size", "n_draws", "mean_outage", "min_outage", "max_outage"]
-    return pd.DataFrame(rows, columns=[*columns, "ci_low", "ci_high"])
-
-
 def figure_f6(results: Results, out: Path) -> FigureInfo:
-    runs = results.get("F6/outage")
+    runs = results.get(OUTAGE)
     fig, ax = _figure()
-    table = _outage_table(runs[0].table("outage.csv") if runs else None)
+    table = outage_table(runs[0].table(OUTAGE_CSV) if runs else None)
     for (access, rho), group in table.groupby(["access", "split_ratio"]) if len(table) else []:
         err = np.vstack(
             [group["mean_outage"] - group["min_outage"], group["max_outage"] - group["mean_outage"]]
@@ -816,164 +530,10 @@ def figure_f6(results: Results, out: Path) -> FigureInfo:
         f"split) separates NOMA's power split from the mere growth of the minimum over more users. Pure "
         f"simulation, no training (experiments/outage.py)."
     )
-    return FigureInfo("F6", title, caption, "F6.png", "F6.csv", {"F6/outage": len(runs)})
+    return FigureInfo("F6", title, caption, "F6.png", "F6.csv", {OUTAGE: len(runs)})
 
 
 # ---------------------------------------------------------------------- T1: the claims
-@dataclass(frozen=True)
-class Claim:
-    """One row of T1 (MODEL.md §11).
-
-    :param kind: ``"ratio"`` (relative difference of per-seed means, a vs b), ``"equivalence"`` (no change),
-        ``"at_most"`` (a quantity bounded by ``bound``) or ``"slope"`` (F6's outage trend).
-    :param metric: per-seed number: ``final``, ``convergence``, ``first_interval``, ``train_wall``, ``early``.
-    :param sign: the paper's direction (+1: a above b).
-    """
-
-    id: str
-    claim: str
-    paper: str
-    paper_value: float | None
-    kind: str
-    metric: str = "final"
-    a: str = ""
-    b: str = ""
-    sign: int = 1
-    bound: float | None = None
-    source: str = ""
-    sensitivity: bool = False
-
-
-CLAIMS: tuple[Claim, ...] = (
-    Claim("C1", "SDQN vs independent DQN: throughput", "+20 %", 0.20, "ratio", "final", "F1/sdqn", "F5/dqn",
-          source="F5"),
-    Claim("C2", "SDQN vs independent DQN: training time (episodes to converge)", "−10 %", -0.10, "ratio",
-          "convergence", "F1/sdqn", "F5/dqn", sign=-1, source="F5"),
-    Claim("C3", "SDQN vs independent DQN: training time (wall clock per run)", "−10 %", -0.10, "ratio",
-          "train_wall", "F1/sdqn", "F5/dqn", sign=-1, source="meta"),
-    Claim("C4", "SDQN vs mutual learning: throughput", "+9 %", 0.09, "ratio", "final", "F1/sdqn", "F3/mutual",
-          source="F5"),
-    Claim("C5", "mutual vs SDQN: sum rate in the first clustering interval (t < 60 s)", "+10 %", 0.10,
-          "ratio",
-          "first_interval", "F3/mutual", "F1/sdqn", source="F3"),
-    Claim("C6", "SDQN vs mutual: episodes to converge (SDQN 26 % slower)", "+26 %", 0.26, "ratio",
-          "convergence", "F1/sdqn", "F3/mutual", source="F5"),
-    Claim("C7", "NOMA vs OMA, lr 1e-3: throughput", "+13 %", 0.13, "ratio", "final", "F1/sdqn", "F1/sdqn_oma",
-          source="F1"),
-    Claim("C8", "NOMA vs OMA, lr 1e-2: throughput", "> 0", None, "ratio", "final", "F1/sdqn_lr0.01",
-          "F1/sdqn_oma_lr0.01", source="F1"),
-    Claim("C9", "dynamic re-clustering vs none: throughput", "+27 %", 0.27, "ratio", "final", "F1/sdqn",
-          "F3/sdqn_norecluster", source="F3"),
-    Claim("C10", "no learning in the first ~50 episodes (SDQN, episode 50 vs the first evaluation)", "≈ 0",
-          0.0,
-          "equivalence", "early", "F1/sdqn", source="F1"),
-    Claim("C11", "SDQN converged by ~250 episodes (episodes to converge)", "≤ 250", 250.0, "at_most",
-          "convergence", "F1/sdqn", bound=250.0, source="F1"),
-    Claim("C12", "worst-user outage grows with NOMA cluster size (slope, ρ = 0.5)", "> 0", None, "slope",
-          source="F6"),
-    Claim("S1", "sensitivity, channel='paper': NOMA vs OMA, lr 1e-3", "+13 %", 0.13, "ratio", "final",
-          "T1/sdqn_channel_paper", "T1/sdqn_oma_channel_paper", source="T1", sensitivity=True),
-)  # fmt: skip
-
-
-def _scale(episodes: float, budget: Mapping[str, Any] | None) -> float:
-    """An episode count of the paper's 300-episode schedule, scaled to the campaign's budget."""
-    return episodes * (budget["episodes"] if budget else PAPER_EPISODES) / PAPER_EPISODES
-
-
-def _metric(name: str, budget: Mapping[str, Any] | None) -> Callable[[RunData], float]:
-    if name == "final":
-        return final_throughput
-    if name == "convergence":
-        return convergence_episode
-    if name == "first_interval":
-        return first_interval_rate
-    if name == "train_wall":
-        return lambda run: float(run.meta["train_wall_s"])
-    raise ValueError(f"metric={name!r} is invalid")
-
-
-def _early_ratio(runs: Sequence[RunData], budget: Mapping[str, Any] | None) -> stats.Estimate:
-    """Per seed: throughput at episode 50 (scaled) vs at the first evaluation point; paired by seed."""
-    at_50 = per_seed(runs, lambda r: throughput_at(r, _scale(50, budget)))
-    first = per_seed(runs, first_throughput)
-    return stats.statistic_ci((at_50, first), _ratio_of_means, paired=True)
-
-
-def _ratio_of_means(a: np.ndarray, b: np.ndarray, axis: int = -1) -> np.ndarray:
-    return np.mean(a, axis=axis) / np.mean(b, axis=axis) - 1.0
-
-
-def _slope(*outages: np.ndarray, axis: int = -1) -> np.ndarray:
-    """Least-squares slope of the mean outage over cluster sizes 1..n (per unit of n)."""
-    means = np.stack([np.mean(o, axis=axis) for o in outages], axis=-1)  # [..., sizes]
-    n = np.arange(1, len(outages) + 1, dtype=float)
-    centred = n - n.mean()
-    return (means * centred).sum(axis=-1) / (centred**2).sum()
-
-
-def _outage_slope(results: Results) -> stats.Estimate | None:
-    runs = results.get("F6/outage")
-    if not runs:
-        return None
-    outage = runs[0].table("outage.csv")
-    chosen = outage[(outage["access"] == "noma") & (outage["split_ratio"] == 0.5)]
-    samples = [
-        g.sort_values("draw")["worst_user_outage"].to_numpy() for _, g in chosen.groupby("cluster_size")
-    ]
-    return stats.statistic_ci(samples, _slope, paired=True)  # the same draws across sizes
-
-
-def evaluate_claim(claim: Claim, results: Results) -> dict[str, Any]:
-    """Measure one claim: value, CI, verdict, and whether the paper's value lies in the CI."""
-    budget = results.budget()
-    row: dict[str, Any] = {"id": claim.id, "claim": claim.claim, "paper": claim.paper, "source": claim.source}
-    a_runs, b_runs = results.get(claim.a), results.get(claim.b)
-    row.update(n_a=len(a_runs), n_b=len(b_runs), a=claim.a, b=claim.b)
-    est: stats.Estimate | None = None
-    bound = None if claim.bound is None else _scale(claim.bound, budget)
-    if claim.kind == "ratio" and a_runs and b_runs:
-        metric = _metric(claim.metric, budget)
-        est = stats.ratio_ci(per_seed(a_runs, metric), per_seed(b_runs, metric))
-        verdict = stats.verdict_direction(est, claim.sign)
-    elif claim.kind == "equivalence" and a_runs:
-        est = _early_ratio(a_runs, budget)
-        verdict = stats.verdict_equivalence(est, EQUIVALENCE_MARGIN)
-    elif claim.kind == "at_most" and a_runs:
-        est = stats.mean_ci(per_seed(a_runs, convergence_episode))
-        verdict = stats.verdict_at_most(est, bound)
-    elif claim.kind == "slope" and (est := _outage_slope(results)) is not None:
-        row.update(n_a=est.n, a="F6/outage")
-        verdict = stats.verdict_direction(est, claim.sign)
-    else:
-        verdict = stats.INCONCLUSIVE
-    compared = [runs for runs in (a_runs, b_runs) if runs]
-    if est is not None and claim.metric == "convergence" and not all(map(learned, compared)):
-        # "Episodes to converge" times the rise to a curve's own final level: with no measurable rise it
-        # times noise, and a verdict on it would say nothing about learning speed.
-        verdict = stats.INCONCLUSIVE
-        row["note"] = "no measurable learning"
-    percent = claim.kind in ("ratio", "equivalence")
-    row.update(
-        unit="relative" if percent else ("episodes" if claim.kind == "at_most" else "outage per user"),
-        measured=np.nan if est is None else est.value,
-        ci_low=np.nan if est is None else est.low,
-        ci_high=np.nan if est is None else est.high,
-        measured_text="no runs"
-        if est is None
-        else stats.format_ci(est, percent=percent, digits=1 if percent else 3)
-        + (f" ({row['note']})" if "note" in row else ""),
-        verdict=verdict,
-        bound=bound,
-    )
-    expected = bound if claim.kind == "at_most" else claim.paper_value
-    inside = (
-        None if est is None or expected is None or claim.kind != "ratio" else stats.contains(est, expected)
-    )
-    row["paper_in_ci"] = {None: "n/a", True: "yes", False: "no"}[inside]
-    return row
-
-
 def table_t1(results: Results, out: Path) -> FigureInfo:
     rows = [evaluate_claim(c, results) for c in CLAIMS]
     table = pd.DataFrame(rows)

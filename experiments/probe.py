@@ -24,8 +24,8 @@ import yaml
 from stable_baselines3.common.callbacks import BaseCallback
 
 import envs  # noqa: F401  (registers UAVNoma-v0)
-from experiments.campaign import ENV_ID, ROOT
 from experiments.evaluation import VALIDATION_SEEDS, evaluate
+from experiments.registry import ENV_ID, ROOT
 from sb3_sdqn import MaskedSharedDQN
 
 N_VALIDATION = 10

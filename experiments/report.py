@@ -1,53 +1,49 @@
 """``docs/RESULTS.md``: the results report, generated from the results and the figures' summary.
 
-Every number in the report is read from ``results/`` (run metadata, evaluation files, the campaign log)
-or from what :mod:`experiments.figures` computed from them; nothing measured is written here by hand.
+Every number in the report is read from ``results/`` (run metadata, evaluation files, the campaign log,
+:mod:`experiments.results`), measured by :mod:`experiments.metrics`, or taken from what
+:mod:`experiments.figures` computed; nothing measured is written here by hand, and nothing is computed
+here: this module only writes Markdown.
 """
 
 from __future__ import annotations
 
-import json
-import statistics
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from experiments import stats
-from experiments.campaign import (
-    CAMPAIGN_LOG,
-    DEFAULT_SCENARIO,
-    F4_SPEEDS_MPS,
-    FIGURE_RUNS,
-    LADDER,
-    ROOT,
-    SPECS,
-    f4_key,
-    train_command,
-)
+from experiments import metrics, stats
 from experiments.evaluation import EVAL_SEEDS
-from experiments.figures import (
+from experiments.launch import train_command
+from experiments.metrics import (
     CONVERGENCE_LEVEL,
     CONVERGENCE_WINDOW,
     EQUIVALENCE_MARGIN,
-    F5_LEARNED,
-    F5_REFERENCES,
-    FigureInfo,
-    Results,
-    RunData,
-    budget_text,
-    final_throughput,
+    final_estimate,
     learning_gain,
-    per_seed,
     reference_estimate,
 )
-
-REQUIRED_SEEDS = {"F1": 5, "F3": 5, "F5": 5, "T1": 5, "F4": 3, "F7": 5}
-"""The issue's minimum seeds at the paper's budget; fewer is reported as such."""
-SDQN = "F1/sdqn"
-GEOMETRY = "D1/sdqn_user_offsets"
-NO_FADING, GREEDY_NO_FADING, BANDIT = "D1/sdqn_no_fading", "D1/greedy_no_fading", "D1/sdqn_bandit"
+from experiments.registry import (
+    DEFAULT_SCENARIO,
+    F5_LEARNED,
+    F5_REFERENCES,
+    FIGURE_RUNS,
+    GREEDY,
+    GREEDY_NO_FADING,
+    LADDER,
+    REQUIRED_SEEDS,
+    ROOT,
+    SDQN,
+    SDQN_BANDIT,
+    SDQN_NO_FADING,
+    SDQN_PLUS,
+    SDQN_USER_OFFSETS,
+    SPECS,
+    budget_text,
+)
+from experiments.results import FigureInfo, Results, RunData, read_campaign_log, read_rows
 
 
 def _hours(seconds: float) -> str:
@@ -74,34 +70,20 @@ def _campaign_log(results: Results) -> list[dict[str, Any]]:
 
     One that found every run finished (``make figures`` on a clone) did none of the campaign's work.
     """
-    path = results.root / CAMPAIGN_LOG
-    if not path.is_file():
-        return []
-    entries = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
-    return [e for e in entries if e["done"] + e["failed"] > 0]
-
-
-def _busy_seconds(log: Sequence[Mapping[str, Any]]) -> float:
-    """Seconds during which at least one campaign invocation ran (overlapping invocations count once)."""
-    total, end = 0.0, -np.inf
-    for start, finish in sorted((e["started"], e["finished"]) for e in log):
-        total += max(0.0, finish - max(start, end))
-        end = max(end, finish)
-    return total
+    return [e for e in read_campaign_log(results.root) if e["done"] + e["failed"] > 0]
 
 
 def _wall_section(results: Results) -> list[str]:
     log = _campaign_log(results)
     budget = results.budget()
-    runs = [r for rs in results.runs.values() for r in rs]
-    run_time = sum(float(r.meta.get("wall_s", 0.0)) for r in runs)
+    run_time = metrics.worker_seconds(results)
     lines = ["## The campaign", ""]
     if log:
         hosts = sorted({e["host"] for e in log})
         cores = sorted({str(e.get("cpu_count")) for e in log})
         jobs = sorted({str(e.get("jobs")) for e in log})
         lines.append(
-            f"Wall time of the campaign here: **{_hours(_busy_seconds(log))}** over {len(log)} "
+            f"Wall time of the campaign here: **{_hours(metrics.busy_seconds(log))}** over {len(log)} "
             f"invocation(s) of the campaign runner, overlapping ones counted once, on {', '.join(hosts)} "
             f"({'/'.join(cores)} cores, "
             f"`-j {'/'.join(jobs)}`); the runs themselves took {_hours(run_time)} of worker time in total."
@@ -109,16 +91,11 @@ def _wall_section(results: Results) -> list[str]:
     else:
         lines.append(f"No campaign log found; the runs took {_hours(run_time)} of worker time in total.")
     lines += ["", f"Budget: {budget_text(budget)}.", ""]
-    by_algo: dict[str, list[float]] = {}
-    for run in runs:
-        if run.meta["kind"] == "train":
-            by_algo.setdefault(run.meta["algo"], []).append(
-                float(run.meta["train_wall_s"]) + run.meta["eval_wall_s"]
-            )
+    by_algo = metrics.run_seconds_by_algo(results)
     if by_algo:
         lines += ["| ALGO | runs | median wall time per run (train + evaluation) |", "|---|---|---|"]
-        for algo, times in sorted(by_algo.items()):
-            lines.append(f"| `{algo}` | {len(times)} | {statistics.median(times):.0f} s |")
+        for algo, (n, median) in by_algo.items():
+            lines.append(f"| `{algo}` | {n} | {median:.0f} s |")
         lines.append("")
     return lines
 
@@ -165,24 +142,9 @@ def _budget_section(results: Results, infos: Mapping[str, FigureInfo]) -> list[s
 
 
 # ---------------------------------------------------------------------- where SDQN loses
-def _late_slope(run: RunData) -> float:
-    """OLS slope of the evaluation curve over the last third of training, Mb per 100 episodes."""
-    curve = run.curve
-    late = curve[curve["episode"] >= curve["episode"].max() * 2 / 3]
-    if len(late) < 2:
-        return 0.0
-    return float(np.polyfit(late["episode"], late["mean_throughput_mb"], 1)[0] * 100)
-
-
 def _diagnostic_rows(docs_dir: Path, name: str) -> list[dict[str, str]] | None:
     """The rows of ``<docs>/figures/<name>`` written by ``python -m experiments.ablation``; None if absent."""
-    import csv
-
-    path = docs_dir / "figures" / name
-    if not path.is_file():
-        return None
-    with path.open(newline="") as file:
-        return list(csv.DictReader(file))
+    return read_rows(docs_dir / "figures" / name)
 
 
 def _ablation_lines(docs_dir: Path) -> list[str]:
@@ -219,10 +181,8 @@ def _snr_lines(docs_dir: Path) -> tuple[list[str], str | None]:
     rows = _diagnostic_rows(docs_dir, "reward_snr.csv")
     if rows is None:
         return [], None
-    ratio, signal, noise = (
-        np.array([float(r[k]) for r in rows]) for k in ("ratio", "signal_bps", "noise_bps")
-    )
-    est = stats.statistic_ci((ratio,), np.median, paired=False)
+    ratio, signal, noise = (metrics.column(rows, k) for k in ("ratio", "signal_bps", "noise_bps"))
+    est = metrics.median_ci(ratio)
     samples = 2 * (1.96 / est.value) ** 2
     lines = [
         f"How much one turn's reward says about the move (same command, {len(rows)} turns of the greedy "
@@ -242,10 +202,10 @@ def _snr_lines(docs_dir: Path) -> tuple[list[str], str | None]:
 
 def _fading_test(results: Results) -> tuple[list[str], str | None]:
     """D1: SDQN trained and evaluated on the mean channel (no fading); (lines, finding or None)."""
-    runs, greedy = results.get(NO_FADING), results.get(GREEDY_NO_FADING)
+    runs, greedy = results.get(SDQN_NO_FADING), results.get(GREEDY_NO_FADING)
     if len(runs) < 2:
-        return [f"The no-fading test (`{NO_FADING}`) has fewer than 2 seeds: not run yet.", ""], None
-    gain, final = learning_gain(runs), stats.mean_ci(per_seed(runs, final_throughput))
+        return [f"The no-fading test (`{SDQN_NO_FADING}`) has fewer than 2 seeds: not run yet.", ""], None
+    gain, final = learning_gain(runs), final_estimate(runs)
     reference = (
         f"; greedy on the same env: {stats.format_ci(reference_estimate(greedy)[0], digits=2)} Mb"
         if greedy
@@ -272,12 +232,7 @@ def _speed_test(results: Results) -> tuple[list[str], str | None]:
     """F4: SDQN's throughput as a share of greedy's at each user speed (the default U, K, P_max)."""
     point = (DEFAULT_SCENARIO["n_uavs"], DEFAULT_SCENARIO["n_users"])
     power = DEFAULT_SCENARIO["max_tx_power_dbm"]
-    shares = {}
-    for speed in F4_SPEEDS_MPS:
-        sdqn, greedy = (results.get(f4_key(*point, speed, power, policy)) for policy in ("sdqn", "greedy"))
-        if sdqn and greedy:
-            reference = reference_estimate(greedy)[0].value  # deterministic: a constant
-            shares[speed] = stats.mean_ci(per_seed(sdqn, final_throughput) / reference)
+    shares = metrics.f4_shares(results)
     if len(shares) < 2:
         return [], None
     text = ", ".join(
@@ -300,14 +255,14 @@ def _speed_test(results: Results) -> tuple[list[str], str | None]:
 
 def _geometry_test(results: Results) -> tuple[list[str], str | None]:
     """D1: SDQN with the users' offsets added to its state, against SDQN; (lines, finding or None)."""
-    plain, located = results.get(SDQN), results.get(GEOMETRY)
+    plain, located = results.get(SDQN), results.get(SDQN_USER_OFFSETS)
     if len(plain) < 2 or len(located) < 2:
         return [
-            f"The geometry test (`{GEOMETRY}`) has fewer than 2 seeds: not run yet.",
+            f"The geometry test (`{SDQN_USER_OFFSETS}`) has fewer than 2 seeds: not run yet.",
             "",
         ], None
-    est = stats.ratio_ci(per_seed(located, final_throughput), per_seed(plain, final_throughput))
-    means = {k: stats.mean_ci(per_seed(results.get(k), final_throughput)) for k in (SDQN, GEOMETRY)}
+    est = metrics.final_ratio(located, plain)
+    means = {k: final_estimate(results.get(k)) for k in (SDQN, SDQN_USER_OFFSETS)}
     gain = learning_gain(located)
     lines = [
         "A direct test (D1, beyond the paper): the same SDQN, hyperparameters and budget, with the "
@@ -317,16 +272,18 @@ def _geometry_test(results: Results) -> tuple[list[str], str | None]:
         "| state | final throughput (Mb) [95 % CI] | seeds |",
         "|---|---|---|",
         f"| eq. 22 (the paper's) | {stats.format_ci(means[SDQN], digits=2)} | {len(plain)} |",
-        f"| eq. 22 + users' offsets | {stats.format_ci(means[GEOMETRY], digits=2)} | {len(located)} |",
+        f"| eq. 22 + users' offsets | {stats.format_ci(means[SDQN_USER_OFFSETS], digits=2)} "
+        f"| {len(located)} |",
         "",
         f"With the offsets: {stats.format_ci(est, percent=True)} vs the paper's state; its final throughput "
         f"vs its first evaluation point: {stats.format_ci(gain, percent=True)}.",
         "",
     ]
-    greedy = results.get("F5/greedy")
+    greedy = results.get(GREEDY)
     closed = (
-        (means[GEOMETRY].value - means[SDQN].value)
-        / (reference_estimate(greedy)[0].value - means[SDQN].value)
+        metrics.share_of_gap(
+            means[SDQN_USER_OFFSETS].value, means[SDQN].value, reference_estimate(greedy)[0].value
+        )
         if greedy
         else float("nan")
     )
@@ -349,10 +306,10 @@ def _geometry_test(results: Results) -> tuple[list[str], str | None]:
 
 def _bandit_test(results: Results, docs_dir: Path | None) -> tuple[list[str], str | None]:
     """D1: SDQN on greedy's own one-step problem, and how its Q-values rank actions; (lines, finding)."""
-    runs, greedy = results.get(BANDIT), results.get(GREEDY_NO_FADING)
+    runs, greedy = results.get(SDQN_BANDIT), results.get(GREEDY_NO_FADING)
     if len(runs) < 2 or not greedy:
-        return [f"The one-step test (`{BANDIT}`) has fewer than 2 seeds: not run yet.", ""], None
-    final = stats.mean_ci(per_seed(runs, final_throughput))
+        return [f"The one-step test (`{SDQN_BANDIT}`) has fewer than 2 seeds: not run yet.", ""], None
+    final = final_estimate(runs)
     ceiling = reference_estimate(greedy)[0]
     lines = [
         "The easiest case (D1, `sdqn_bandit`): γ = 0, no fading and the users' offsets in the state, so the "
@@ -365,7 +322,7 @@ def _bandit_test(results: Results, docs_dir: Path | None) -> tuple[list[str], st
     rows = None if docs_dir is None else _diagnostic_rows(docs_dir, "q_ranking.csv")
     if rows is None:
         return lines, None
-    median = {k: float(np.nanmedian([float(r[k]) for r in rows])) for k in rows[0]}
+    median = metrics.column_medians(rows)
     lines += [
         f"Its seed-0 network against the true one-step rewards of every valid action, at {len(rows)} turns "
         "of its own evaluation episodes (`python -m experiments.ablation`, data "
@@ -407,21 +364,13 @@ def _losses_section(results: Results, docs_dir: Path | None = None) -> list[str]
         findings += [part[1]] if part[1] else []
     if len(sdqn) < 2:
         return [*lines, "Fewer than 2 SDQN seeds: no comparison can be made.", ""]
-    mine = per_seed(sdqn, final_throughput)
+    mine = metrics.per_seed(sdqn, metrics.final_throughput)
     rows, losses = [], []
     for key in (*F5_LEARNED, *F5_REFERENCES):
         runs = results.get(key)
         if key == SDQN or not runs:
             continue
-        if SPECS[key].kind == "scripted":
-            est_ref, _ = reference_estimate(runs)
-            other = per_seed(runs, final_throughput) if len(runs) >= 2 else np.array([est_ref.value])
-            other = (
-                other if len(other) >= 2 else np.repeat(other, 2)
-            )  # a deterministic policy: no seed spread
-        else:
-            other = per_seed(runs, final_throughput)
-        est = stats.ratio_ci(mine, other)
+        est = stats.ratio_ci(mine, metrics.comparison_samples(runs, SPECS[key].kind == "scripted"))
         verdict = stats.verdict_direction(est, +1)
         word = {
             "holds": "SDQN better",
@@ -440,7 +389,7 @@ def _losses_section(results: Results, docs_dir: Path | None = None) -> list[str]
         *rows,
         "",
     ]
-    slope = stats.mean_ci(per_seed(sdqn, _late_slope))
+    slope = stats.mean_ci(metrics.per_seed(sdqn, metrics.late_slope))
     gain = learning_gain(sdqn)
     lines += [
         "Measurements on SDQN's own training (F1/F5 runs):",
@@ -533,7 +482,7 @@ def _sdqn_plus_section(
     if info is None:
         return []
     ablation = {row["variant"]: row for row in info.extra["ablation"]}
-    plus, paper = ablation["F7/sdqn_plus"], ablation["F1/sdqn"]
+    plus, paper = ablation[SDQN_PLUS], ablation[SDQN]
     lines = [
         "## What makes SDQN learn (SDQN+, beyond the paper)",
         "",

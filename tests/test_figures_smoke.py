@@ -23,12 +23,13 @@ import pandas as pd
 import pytest
 
 from envs.uav_noma.config import ScenarioConfig
-from experiments import campaign, stats
-from experiments.campaign import SMOKE, Run, claim, is_done, mark_done, release
-from experiments.check import COLUMNS, FIGURES, PNG_SIGNATURE, check_outputs
+from experiments import campaign, launch, registry, results, stats
+from experiments.check import PNG_SIGNATURE, check_outputs
 from experiments.evaluation import evaluate
-from experiments.figures import CLAIMS, Results, RunData, evaluate_claim
+from experiments.metrics import evaluate_claim
 from experiments.outage import worst_user_outage
+from experiments.registry import CLAIMS, CSV_COLUMNS, PLOTS, SMOKE
+from experiments.results import Results, Run, RunData, claim, is_done, mark_done, release
 
 ROOT = Path(__file__).resolve().parents[1]
 SMOKE_LIMIT_S = 150  # target ≤ 90 s on 2 idle cores; headroom for a loaded machine
@@ -66,14 +67,14 @@ def test_every_output_is_well_formed(smoke: dict) -> None:
     assert check_outputs(smoke["docs"], strict=True) == []
 
 
-@pytest.mark.parametrize("name", FIGURES)
+@pytest.mark.parametrize("name", PLOTS)
 def test_figure_png_and_csv(smoke: dict, name: str) -> None:
     figures = smoke["docs"] / "figures"
     png = (figures / f"{name}.png").read_bytes()
     assert png.startswith(PNG_SIGNATURE) and len(png) > 10_000
     table = pd.read_csv(figures / f"{name}.csv")
-    assert set(COLUMNS[name]) <= set(table.columns) and len(table) > 0
-    numeric = table[[c for c in COLUMNS[name] if pd.api.types.is_numeric_dtype(table[c])]]
+    assert set(CSV_COLUMNS[name]) <= set(table.columns) and len(table) > 0
+    numeric = table[[c for c in CSV_COLUMNS[name] if pd.api.types.is_numeric_dtype(table[c])]]
     assert np.isfinite(numeric.to_numpy(dtype=float)).all()
 
 
@@ -89,7 +90,7 @@ def test_t1_has_every_claim_with_a_verdict(smoke: dict) -> None:
 
 def test_results_md_embeds_figures_t1_and_commands(smoke: dict) -> None:
     text = (smoke["docs"] / "RESULTS.md").read_text()
-    for name in FIGURES:
+    for name in PLOTS:
         assert f"](figures/{name}.png)" in text
     assert "| S1 |" in text and "channel='paper'" in text
     assert "python -m sb3_sdqn.train --algo sdqn " in text
@@ -107,8 +108,8 @@ def test_run_folders_hold_curve_trace_and_marker(smoke: dict) -> None:
     np.testing.assert_allclose(curve["mean_throughput_mb"], per_seed.mean(axis=1))
     assert len(pd.read_csv(folder / "trace.csv")) == 10  # 10 time steps of 1 s
     assert {p.name for p in folder.glob("trajectory_ep*.csv")} == {"trajectory_ep1.csv", "trajectory_ep2.csv"}
-    assert is_done(folder) and not (folder / campaign.LOCK).exists()
-    meta = json.loads((folder / campaign.META).read_text())
+    assert is_done(folder) and not (folder / results.LOCK).exists()
+    meta = json.loads((folder / results.META).read_text())
     assert meta["budget"]["name"] == "smoke" and meta["train_wall_s"] > 0
 
 
@@ -141,9 +142,9 @@ def test_progress_bar_starts_at_the_runs_already_done(smoke: dict, capsys: pytes
 
 
 def test_other_budget_in_the_same_folder_is_refused(smoke: dict) -> None:
-    runs = campaign.select_runs(["F6"], campaign.PAPER, 1, 1)
+    runs = campaign.select_runs(["F6"], registry.PAPER, 1, 1)
     with pytest.raises(SystemExit, match="budget"):
-        campaign.run_campaign(runs, campaign.PAPER, smoke["results"], jobs=1)
+        campaign.run_campaign(runs, registry.PAPER, smoke["results"], jobs=1)
 
 
 # ---------------------------------------------------------------------- statistics
@@ -249,32 +250,32 @@ def test_stale_and_foreign_locks(tmp_path: Path) -> None:
         [sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True
     )
     lock = {"host": socket.gethostname(), "pid": int(dead.stdout), "time": 0}
-    (folder / campaign.LOCK).write_text(json.dumps(lock))
+    (folder / results.LOCK).write_text(json.dumps(lock))
     assert claim(folder)  # its process is gone: broken automatically
     release(folder)
-    (folder / campaign.LOCK).write_text(json.dumps({"host": "elsewhere", "pid": 1, "time": 0}))
+    (folder / results.LOCK).write_text(json.dumps({"host": "elsewhere", "pid": 1, "time": 0}))
     assert not claim(folder)  # another machine's lock: left alone...
     assert claim(folder, force=True)  # ...unless forced
 
 
 def test_train_argv_keeps_the_yaml_env_kwargs() -> None:
     """rl-zoo3's --env-kwargs replaces the YAML's: the runner merges them (mutual keeps equal_clusters)."""
-    run = Run(campaign.SPECS["F3/mutual"], seed=3)
-    argv = campaign.train_argv(run, SMOKE, Path("logs"))
+    run = Run(registry.SPECS["F3/mutual"], seed=3)
+    argv = launch.train_argv(run, SMOKE, Path("logs"))
     at = argv.index("--env-kwargs")
     assert argv[at + 1 : at + 3] == ["equal_clusters:True", "duration_s:10.0"]
     assert argv[argv.index("--seed") + 1] == "3" and argv[argv.index("--eval-freq") + 1] == "-1"
     assert argv[argv.index("--n-timesteps") + 1] == "60"  # 2 episodes × 10 steps × 3 UAVs
-    paper = campaign.train_argv(Run(campaign.SPECS["F1/sdqn_lr0.01"], 0), campaign.PAPER, Path("logs"))
+    paper = launch.train_argv(Run(registry.SPECS["F1/sdqn_lr0.01"], 0), registry.PAPER, Path("logs"))
     assert paper[paper.index("--n-timesteps") + 1] == "162000"  # 300 × 180 × 3
     assert paper[paper.index("--save-freq") + 1] == "5400"  # every 10 episodes
     assert paper[paper.index("-params") + 1] == "learning_rate:0.01"
 
 
 def test_run_table_covers_every_figure() -> None:
-    paper = campaign.select_runs(None, campaign.PAPER, 5, 3)
+    paper = campaign.select_runs(None, registry.PAPER, 5, 3)
     keys = {r.spec.key for r in paper}
-    assert all(key in keys for runs in campaign.FIGURE_RUNS.values() for key in runs)
+    assert all(key in keys for runs in registry.FIGURE_RUNS.values() for key in runs)
     seeds = {r.spec.key: 0 for r in paper}
     for r in paper:
         seeds[r.spec.key] += 1
@@ -283,7 +284,7 @@ def test_run_table_covers_every_figure() -> None:
         seeds["F4/greedy_U4K10_v20_p23"] == 1 and "F4/greedy_U3K6_v10_p29" not in seeds
     )  # F5/greedy's point
     smoke_keys = {r.spec.key for r in campaign.select_runs(None, SMOKE, 2, 2)}
-    assert all(any(k in smoke_keys for k in runs) for runs in campaign.FIGURE_RUNS.values())
+    assert all(any(k in smoke_keys for k in runs) for runs in registry.FIGURE_RUNS.values())
 
 
 # ---------------------------------------------------------------------- F6 simulation
@@ -317,9 +318,9 @@ def test_evaluation_episodes_are_the_same_every_time() -> None:
 
 def test_a_failing_run_is_reported_and_the_campaign_goes_on(tmp_path: Path) -> None:
     """A run whose training fails gets FAILED (not DONE), frees its lock, and the others still run."""
-    bad = campaign.RunSpec("X", "bad", "bad", "train", "sdqn", params={"batch_size": -5})
-    invalid = campaign.RunSpec("X", "invalid", "invalid", "train", "sdqn", env_kwargs={"n_uavs": 0})
-    good = campaign.RunSpec("X", "greedy", "greedy", "scripted", "greedy", seeds="one")
+    bad = registry.RunSpec("X", "bad", "bad", "train", "sdqn", params={"batch_size": -5})
+    invalid = registry.RunSpec("X", "invalid", "invalid", "train", "sdqn", env_kwargs={"n_uavs": 0})
+    good = registry.RunSpec("X", "greedy", "greedy", "scripted", "greedy", seeds="one")
     runs = [Run(bad, 0), Run(invalid, 0), Run(good, 0)]
     outcomes = {o.run.spec.variant: o for o in campaign.run_campaign(runs, SMOKE, tmp_path, jobs=1)}
     assert outcomes["bad"].status == "failed" and outcomes["invalid"].status == "failed"
@@ -327,17 +328,17 @@ def test_a_failing_run_is_reported_and_the_campaign_goes_on(tmp_path: Path) -> N
     assert outcomes["greedy"].status == "done"
     folder = tmp_path / "X" / "bad" / "seed0"
     assert (
-        (folder / campaign.FAILED).is_file() and not is_done(folder) and not (folder / campaign.LOCK).exists()
+        (folder / results.FAILED).is_file() and not is_done(folder) and not (folder / results.LOCK).exists()
     )
     assert "Traceback" in (folder / "worker.log").read_text()
 
 
 def test_campaign_wall_time_counts_overlapping_invocations_once() -> None:
-    from experiments.report import _busy_seconds
+    from experiments.metrics import busy_seconds
 
     log = [{"started": 0, "finished": 10}, {"started": 5, "finished": 12}, {"started": 20, "finished": 25}]
-    assert _busy_seconds(log) == 17  # [0, 12] and [20, 25]
-    assert _busy_seconds([]) == 0
+    assert busy_seconds(log) == 17  # [0, 12] and [20, 25]
+    assert busy_seconds([]) == 0
 
 
 def test_campaign_log_leaves_out_invocations_that_ran_nothing(tmp_path: Path) -> None:
@@ -348,7 +349,7 @@ def test_campaign_log_leaves_out_invocations_that_ran_nothing(tmp_path: Path) ->
         {"started": 10, "finished": 10.01, "done": 0, "failed": 0},  # every run already finished
         {"started": 20, "finished": 21, "done": 0, "failed": 1},
     ]
-    (tmp_path / campaign.CAMPAIGN_LOG).write_text("".join(json.dumps(e) + "\n" for e in entries))
+    (tmp_path / results.CAMPAIGN_LOG).write_text("".join(json.dumps(e) + "\n" for e in entries))
     assert [e["started"] for e in _campaign_log(Results(tmp_path))] == [0, 20]
 
 
@@ -356,7 +357,7 @@ def test_report_names_a_runs_log_folder_where_the_run_lies_now(tmp_path: Path) -
     from experiments.report import _train_command
 
     argv = ["--algo", "sdqn", "-f", "/elsewhere/results/F1/sdqn/seed0/logs", "--seed", "0"]
-    moved = RunData(0, {"train_argv": argv}, campaign.ROOT / "results" / "F1" / "sdqn" / "seed0")
+    moved = RunData(0, {"train_argv": argv}, registry.ROOT / "results" / "F1" / "sdqn" / "seed0")
     expected = "python -m sb3_sdqn.train --algo sdqn -f results/F1/sdqn/seed0/logs --seed 0"
     assert _train_command(moved) == expected
     outside = RunData(0, {"train_argv": argv}, tmp_path / "seed0")
@@ -364,7 +365,7 @@ def test_report_names_a_runs_log_folder_where_the_run_lies_now(tmp_path: Path) -
 
 
 def test_a_deterministic_reference_meets_the_seed_requirement_with_one_run(tmp_path: Path) -> None:
-    from experiments.campaign import FIGURE_RUNS, SPECS
+    from experiments.registry import FIGURE_RUNS, SPECS
     from experiments.report import _budget_section
 
     paper = {"name": "paper", "episodes": 300}
@@ -381,7 +382,7 @@ def test_a_deterministic_reference_meets_the_seed_requirement_with_one_run(tmp_p
 
 
 def test_f4_reading_hand_values() -> None:
-    from experiments.figures import f4_reading
+    from experiments.metrics import f4_reading
 
     # (3, 6): 2 Mb at every speed at 23 dBm but 1 Mb at 20 m/s; 3 Mb everywhere at 29 dBm.
     values = {
@@ -400,7 +401,7 @@ def test_f4_reading_hand_values() -> None:
 
 
 def test_speed_test_reads_sdqn_as_a_share_of_greedy(tmp_path: Path) -> None:
-    from experiments.campaign import f4_key
+    from experiments.registry import f4_key
     from experiments.report import _speed_test
 
     def greedy(name: str, value: float) -> list[RunData]:
@@ -427,23 +428,23 @@ def test_validation_budget_plays_the_validation_episodes_never_the_evaluation_on
     from experiments.evaluation import EVAL_SEEDS, VALIDATION_SEEDS
 
     assert not set(EVAL_SEEDS) & set(VALIDATION_SEEDS)
-    budget = campaign.budget_for("paper", None, "validation")
+    budget = registry.budget_for("paper", None, "validation")
     assert (budget.name, budget.eval_set, budget.episodes) == ("paper-validation", "validation", 300)
     assert campaign._eval_seeds(budget.as_dict()) == VALIDATION_SEEDS
-    assert campaign._eval_seeds(campaign.PAPER.as_dict()) == EVAL_SEEDS
+    assert campaign._eval_seeds(registry.PAPER.as_dict()) == EVAL_SEEDS
     first = evaluate("greedy", {"duration_s": 3.0}, n_episodes=1, seeds=VALIDATION_SEEDS)
     second = evaluate("greedy", {"duration_s": 3.0}, n_episodes=1)
     assert first.throughput_mb[0] != second.throughput_mb[0]  # another episode
     with pytest.raises(ValueError, match="eval_set='test'"):
-        campaign.budget_for("paper", None, "test")
+        registry.budget_for("paper", None, "test")
 
 
 def test_ladder_rungs_add_one_difficulty_each() -> None:
     """L0 γ = 0, mean channel, one map; L1 + fading; L2 + γ > 0; L3 the default scenario."""
-    rungs = {s.variant: s for s in campaign.RUNS if s.figure == "L" and s.kind == "train"}
+    rungs = {s.variant: s for s in registry.RUNS if s.figure == "L" and s.kind == "train"}
     l0, l1, l2 = (rungs[f"sdqn_plus_L{i}"] for i in range(3))
     assert (l0.params, l0.env_kwargs) == ({"gamma": 0.0}, {"fading": False, "map_seed": 7})
     assert (l1.params, l1.env_kwargs) == ({"gamma": 0.0}, {"map_seed": 7})
     assert (l2.params, l2.env_kwargs) == ({}, {"map_seed": 7})
-    assert "sdqn_plus_L3" not in rungs and "F7/sdqn_plus" in campaign.FIGURE_RUNS["L"]  # L3 is SDQN+ itself
+    assert "sdqn_plus_L3" not in rungs and "F7/sdqn_plus" in registry.FIGURE_RUNS["L"]  # L3 is SDQN+ itself
     assert all(s.algo == "sdqn_plus" for s in rungs.values())

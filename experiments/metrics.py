@@ -1,0 +1,454 @@
+"""The numbers measured on a campaign's results: per-seed metrics, the tables behind the figures, T1.
+
+Per-seed numbers (the bootstrap's unit, :mod:`experiments.stats`):
+
+- *evaluation throughput* at a checkpoint: the mean over the fixed evaluation episodes;
+- *final throughput*: the mean of the evaluation points after 5/6 of the budget (episodes 260–300 of 300:
+  ε = 0 from episode 250 on, so these are the converged policy); a scripted policy's single evaluation;
+- *episodes to converge*: the first evaluation point whose trailing mean over 3 points reaches 90 % of
+  the run's final throughput;
+- *first-interval sum rate*: the final model's mean R(t) over t < T_r = 60 s (F3 traces).
+
+Every ratio is :func:`experiments.stats.ratio_of_means` (groups resampled apart by
+:func:`experiments.stats.ratio_ci`, or paired by seed by :func:`paired_ratio`), every line fit is
+:func:`slope`. The figures (:mod:`experiments.figures`) plot these numbers and the report
+(:mod:`experiments.report`) writes them out; neither computes a statistic of its own. Nothing here
+trains, plots or writes a file.
+"""
+
+from __future__ import annotations
+
+import statistics
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from experiments import stats
+from experiments.registry import (
+    DEFAULT_SCENARIO,
+    F4_POLICIES,
+    F4_POWERS_DBM,
+    F4_SCENARIOS,
+    F4_SPEEDS_MPS,
+    F7_ABLATIONS,
+    FINAL_FRACTION,
+    GREEDY,
+    LADDER_GREEDY,
+    OUTAGE,
+    PAPER,
+    SDQN,
+    SDQN_PLUS,
+    SPECS,
+    Claim,
+    f4_key,
+    ladder_key,
+)
+from experiments.results import OUTAGE_CSV, TRACE_CSV, Results, RunData
+
+CONVERGENCE_LEVEL = 0.9
+CONVERGENCE_WINDOW = 3
+EQUIVALENCE_MARGIN = 0.10
+"""|relative change| below which "no learning" counts as no change (claim C10)."""
+RECLUSTER_S = 60.0
+
+
+# ---------------------------------------------------------------------- per-seed numbers
+def final_throughput(run: RunData) -> float:
+    """Mean evaluation throughput over the points after 5/6 of the budget (the only point if scripted)."""
+    curve = run.curve
+    late = curve[curve["episode"] > FINAL_FRACTION * run.episodes + 1e-9]
+    rows = late if len(late) else curve.tail(1)
+    return float(rows["mean_throughput_mb"].mean())
+
+
+def convergence_episode(run: RunData) -> float:
+    """First evaluation episode whose trailing 3-point mean reaches 90 % of the final throughput."""
+    curve = run.curve
+    trailing = curve["mean_throughput_mb"].rolling(CONVERGENCE_WINDOW, min_periods=1).mean()
+    reached = curve["episode"][trailing >= CONVERGENCE_LEVEL * final_throughput(run)]
+    return float(reached.iloc[0]) if len(reached) else float(curve["episode"].iloc[-1])
+
+
+def first_interval_rate(run: RunData) -> float:
+    """The final model's mean sum rate R(t) over t < 60 s, all evaluation episodes (kb/s)."""
+    trace = run.table(TRACE_CSV)
+    if trace is None:
+        raise ValueError(f"{run.folder}: no trace.csv")
+    early = trace[trace["t_s"] < RECLUSTER_S].drop(columns="t_s")
+    return float(early.to_numpy().mean())
+
+
+def first_throughput(run: RunData) -> float:
+    """Evaluation throughput at the first evaluation point (before learning starts)."""
+    return float(run.curve["mean_throughput_mb"].iloc[0])
+
+
+def throughput_at(run: RunData, episode: float) -> float:
+    """Evaluation throughput at the evaluation point nearest to ``episode``."""
+    curve = run.curve
+    row = (curve["episode"] - episode).abs().idxmin()
+    return float(curve.loc[row, "mean_throughput_mb"])
+
+
+def slope(x: Sequence[float] | np.ndarray, y: Sequence[float] | np.ndarray) -> np.ndarray:
+    """Least-squares slope of ``y`` over ``x`` along ``y``'s last axis (one slope per leading index).
+
+    The one line fit of the results: a learning curve's late slope, and F6's outage trend inside a
+    bootstrap (vectorized over the resamples). Closed form Σ y·(x − x̄) / Σ (x − x̄)², not ``np.polyfit``:
+    it broadcasts over any leading axes, and it is the form F6's published numbers were computed with
+    (``np.polyfit`` differs in the last bits, which ``figures.json`` shows).
+    """
+    centred = np.asarray(x, dtype=float)
+    centred = centred - centred.mean()
+    return (np.asarray(y, dtype=float) * centred).sum(axis=-1) / (centred**2).sum()
+
+
+def late_slope(run: RunData) -> float:
+    """OLS slope of the evaluation curve over the last third of training, Mb per 100 episodes."""
+    curve = run.curve
+    late = curve[curve["episode"] >= curve["episode"].max() * 2 / 3]
+    if len(late) < 2:
+        return 0.0
+    return float(slope(late["episode"], late["mean_throughput_mb"]) * 100)
+
+
+def per_seed(runs: Sequence[RunData], metric: Callable[[RunData], float]) -> np.ndarray:
+    return np.array([metric(r) for r in runs], dtype=float)
+
+
+def paired_ratio(a: np.ndarray, b: np.ndarray) -> stats.Estimate:
+    """``mean(a)/mean(b) − 1`` of two numbers per seed, resampled together (paired by seed)."""
+    return stats.statistic_ci((a, b), stats.ratio_of_means, paired=True)
+
+
+def learning_gain(runs: Sequence[RunData]) -> stats.Estimate:
+    """Final throughput vs the first evaluation point (the untrained network), paired by seed."""
+    return paired_ratio(per_seed(runs, final_throughput), per_seed(runs, first_throughput))
+
+
+def learned(runs: Sequence[RunData]) -> bool:
+    """Whether the learning gain's 95 % CI lies above 0 (needs ≥ 2 seeds)."""
+    gain = learning_gain(runs)
+    return gain.has_ci and gain.low > 0
+
+
+def final_estimate(runs: Sequence[RunData]) -> stats.Estimate:
+    """Final throughput (Mb): mean and CI over seeds."""
+    return stats.mean_ci(per_seed(runs, final_throughput))
+
+
+def final_ratio(a: Sequence[RunData], b: Sequence[RunData]) -> stats.Estimate:
+    """Final throughput of ``a`` vs ``b``: ratio of means, the two groups of seeds resampled apart."""
+    return stats.ratio_ci(per_seed(a, final_throughput), per_seed(b, final_throughput))
+
+
+def eval_episode_values(run: RunData) -> np.ndarray:
+    """Per-evaluation-episode throughputs of a run's (single) evaluation point."""
+    curve = run.curve
+    return curve.filter(like="seed").iloc[-1].to_numpy(dtype=float)
+
+
+def seed_samples(runs: Sequence[RunData]) -> tuple[dict[int, float], str]:
+    """Final throughput (Mb) by seed, and what the samples are."""
+    return {r.seed: final_throughput(r) for r in runs}, "seeds"
+
+
+def reference_samples(runs: Sequence[RunData]) -> tuple[dict[int, float], str]:
+    """A scripted policy's final throughputs (Mb): by seed if it has several, else by evaluation episode
+    (one run of a deterministic policy)."""
+    if len(runs) >= 2:
+        return seed_samples(runs)
+    return dict(enumerate(eval_episode_values(runs[0]).tolist())), "evaluation episodes"
+
+
+def reference_estimate(runs: Sequence[RunData]) -> tuple[stats.Estimate, str]:
+    """A scripted policy's throughput: CI over seeds if it has several, else over the evaluation episodes."""
+    samples, over = reference_samples(runs)
+    return stats.mean_ci(list(samples.values())), over
+
+
+def comparison_samples(runs: Sequence[RunData], scripted: bool) -> np.ndarray:
+    """Per-seed final throughputs of a scheme compared with SDQN's; a deterministic reference (one run)
+    counts as a constant (twice: no seed spread), so the ratio's CI comes from the other group alone."""
+    if scripted and len(runs) < 2:
+        return np.repeat(reference_estimate(runs)[0].value, 2)
+    return per_seed(runs, final_throughput)
+
+
+def share_of_gap(value: float, baseline: float, target: float) -> float:
+    """How much of the gap from ``baseline`` to ``target`` ``value`` closes (1: all of it)."""
+    return (value - baseline) / (target - baseline)
+
+
+# ---------------------------------------------------------------------- the tables behind the figures
+def curve_stats(runs: Sequence[RunData]) -> pd.DataFrame:
+    """Mean and 95 % CI over seeds at every evaluation episode that all runs have."""
+    if not runs:
+        return pd.DataFrame(columns=["episode", "n_seeds", "mean", "ci_low", "ci_high"])
+    table = pd.concat(
+        [r.curve.set_index("episode")["mean_throughput_mb"].rename(r.seed) for r in runs], axis=1
+    )
+    table = table.dropna()
+    rows = []
+    for episode, values in table.iterrows():
+        est = stats.mean_ci(values.to_numpy())
+        rows.append([float(episode), est.n, est.value, est.low, est.high])
+    return pd.DataFrame(rows, columns=["episode", "n_seeds", "mean", "ci_low", "ci_high"])
+
+
+def trace_stats(runs: Sequence[RunData]) -> pd.DataFrame:
+    """Sum rate per time step: per seed the mean over evaluation episodes, then mean and CI over seeds."""
+    traces = [t for r in runs if (t := r.table(TRACE_CSV)) is not None]
+    if not traces:
+        return pd.DataFrame(columns=["t_s", "n_seeds", "mean", "ci_low", "ci_high"])
+    per_seed_rate = np.stack([t.drop(columns="t_s").to_numpy().mean(axis=1) for t in traces])  # [seeds, T]
+    rows = []
+    for i, t in enumerate(traces[0]["t_s"]):
+        est = stats.mean_ci(per_seed_rate[:, i])
+        rows.append([float(t), est.n, est.value, est.low, est.high])
+    return pd.DataFrame(rows, columns=["t_s", "n_seeds", "mean", "ci_low", "ci_high"])
+
+
+def f4_power_means(by_sample: Mapping[float, Mapping[int, float]]) -> np.ndarray:
+    """Per sample, the mean over speeds; only samples present at every speed (else the means mix speeds)."""
+    common = set.intersection(*(set(v) for v in by_sample.values())) if by_sample else set()
+    return np.array([np.mean([v[s] for v in by_sample.values()]) for s in sorted(common)], dtype=float)
+
+
+F4Point = tuple[int, int, float, float]
+"""(U, K, V_max in m/s, P_max in dBm)."""
+
+
+def f4_reading(values: Mapping[F4Point, Mapping[int, float]]) -> str:
+    """What one policy's F4 curves show, in numbers: the change from the slowest to the fastest users per
+    P_max, and the higher vs the lower P_max (per sample, averaged over the speeds), per (U, K); ratios of
+    means with 95 % CIs.
+
+    :param values: per point, the final throughput (Mb) of each sample (a seed, or an evaluation episode
+        for a deterministic reference).
+    """
+    slow, fast = min(F4_SPEEDS_MPS), max(F4_SPEEDS_MPS)
+    low_p, high_p = min(F4_POWERS_DBM), max(F4_POWERS_DBM)
+    parts = []
+    for n_uavs, n_users in F4_SCENARIOS:
+
+        def at(speed: float, power: float, u: int = n_uavs, k: int = n_users) -> Mapping[int, float]:
+            return values.get((u, k, speed, power), {})
+
+        terms = []
+        for power in F4_POWERS_DBM:
+            if at(fast, power) and at(slow, power):
+                change = stats.ratio_ci(list(at(fast, power).values()), list(at(slow, power).values()))
+                terms.append(
+                    f"V_max {fast:g} vs {slow:g} m/s at {power:g} dBm: {stats.format_ci(change, True)}"
+                )
+        if all(at(v, p) for v in F4_SPEEDS_MPS for p in (low_p, high_p)):
+            high = f4_power_means({v: at(v, high_p) for v in F4_SPEEDS_MPS})
+            low = f4_power_means({v: at(v, low_p) for v in F4_SPEEDS_MPS})
+            if high.size and low.size:
+                change = stats.ratio_ci(high, low)
+                terms.append(f"P_max {high_p:g} vs {low_p:g} dBm: {stats.format_ci(change, True)}")
+        if terms:
+            parts.append(f"(U, K) = ({n_uavs}, {n_users}): " + ", ".join(terms))
+    return "; ".join(parts)
+
+
+def f4_shares(results: Results) -> dict[float, stats.Estimate]:
+    """SDQN's final throughput as a share of greedy's at each user speed (F4, the default U, K, P_max);
+    greedy, deterministic, counts as a constant. Only the speeds where both have a run."""
+    point = (DEFAULT_SCENARIO["n_uavs"], DEFAULT_SCENARIO["n_users"])
+    power = DEFAULT_SCENARIO["max_tx_power_dbm"]
+    shares = {}
+    for speed in F4_SPEEDS_MPS:
+        sdqn, greedy = (results.get(f4_key(*point, speed, power, policy)) for policy in F4_POLICIES)
+        if sdqn and greedy:
+            reference = reference_estimate(greedy)[0].value  # deterministic: a constant
+            shares[speed] = stats.mean_ci(per_seed(sdqn, final_throughput) / reference)
+    return shares
+
+
+def share_row(key: str, runs: Sequence[RunData], greedy: Sequence[RunData]) -> dict[str, Any]:
+    """Final throughput (mean, CI over seeds) and its share of greedy's (ratio CI), one table row."""
+    final = stats.mean_ci(per_seed(runs, final_throughput)) if runs else None
+    share = None
+    if runs and greedy:
+        samples, _ = reference_samples(greedy)
+        share = stats.ratio_ci(per_seed(runs, final_throughput), list(samples.values()))
+    return {
+        "variant": key,
+        "label": SPECS[key].label,
+        "n_seeds": len(runs),
+        "final_mb": final.value if final else np.nan,
+        "final_ci_low": final.low if final else np.nan,
+        "final_ci_high": final.high if final else np.nan,
+        "share_of_greedy": share.value + 1 if share else np.nan,
+        "share_ci_low": share.low + 1 if share else np.nan,
+        "share_ci_high": share.high + 1 if share else np.nan,
+    }
+
+
+def ablation_table(results: Results) -> pd.DataFrame:
+    """SDQN+, the paper's SDQN and SDQN+ with one ingredient removed: final throughput and share of greedy."""
+    greedy = results.get(GREEDY)
+    keys = (SDQN_PLUS, *F7_ABLATIONS, SDQN)
+    return pd.DataFrame([share_row(k, results.get(k), greedy) for k in keys])
+
+
+def ladder_table(results: Results) -> pd.DataFrame:
+    """SDQN+ on each rung of the ladder (MODEL.md §14.2) beside greedy on the same env."""
+    rows = []
+    for rung, greedy_key in LADDER_GREEDY.items():
+        key = ladder_key(rung)  # L3: the default scenario, SDQN+ itself
+        greedy = results.get(greedy_key)
+        row = share_row(key, results.get(key), greedy)
+        row["greedy_mb"] = reference_estimate(greedy)[0].value if greedy else np.nan
+        rows.append({"rung": rung, **row})
+    return pd.DataFrame(rows)
+
+
+def outage_table(outage: pd.DataFrame | None) -> pd.DataFrame:
+    """F6: per (access, ρ, cluster size) the mean worst-user outage over the draws, its min, max and CI."""
+    rows = []
+    groups = [] if outage is None else outage.groupby(["access", "split_ratio", "cluster_size"])
+    for (access, rho, n), group in groups:
+        values = group["worst_user_outage"].to_numpy()
+        est = stats.mean_ci(values)
+        rows.append([access, rho, n, len(values), est.value, values.min(), values.max(), est.low, est.high])
+    columns = ["access", "split_ratio", "cluster_size", "n_draws", "mean_outage", "min_outage", "max_outage"]
+    return pd.DataFrame(rows, columns=[*columns, "ci_low", "ci_high"])
+
+
+# ---------------------------------------------------------------------- T1: the claims
+def scale_episodes(episodes: float, budget: Mapping[str, Any] | None) -> float:
+    """An episode count of the paper's 300-episode schedule, scaled to the campaign's budget."""
+    return episodes * (budget["episodes"] if budget else PAPER.episodes) / PAPER.episodes
+
+
+def _metric(name: str, budget: Mapping[str, Any] | None) -> Callable[[RunData], float]:
+    if name == "final":
+        return final_throughput
+    if name == "convergence":
+        return convergence_episode
+    if name == "first_interval":
+        return first_interval_rate
+    if name == "train_wall":
+        return lambda run: float(run.meta["train_wall_s"])
+    raise ValueError(f"metric={name!r} is invalid")
+
+
+def early_ratio(runs: Sequence[RunData], budget: Mapping[str, Any] | None) -> stats.Estimate:
+    """Per seed: throughput at episode 50 (scaled) vs at the first evaluation point; paired by seed."""
+    at_50 = per_seed(runs, lambda r: throughput_at(r, scale_episodes(50, budget)))
+    return paired_ratio(at_50, per_seed(runs, first_throughput))
+
+
+def _mean_outage_slope(*outages: np.ndarray, axis: int = -1) -> np.ndarray:
+    """Slope of the mean outage over cluster sizes 1..n (per unit of n); vectorized for the bootstrap."""
+    means = np.stack([np.mean(o, axis=axis) for o in outages], axis=-1)  # [..., sizes]
+    return slope(np.arange(1, len(outages) + 1, dtype=float), means)
+
+
+def outage_slope(results: Results) -> stats.Estimate | None:
+    """F6's trend (C12): slope of NOMA's worst-user outage over cluster size at ρ = 0.5, paired by draw."""
+    runs = results.get(OUTAGE)
+    if not runs:
+        return None
+    outage = runs[0].table(OUTAGE_CSV)
+    chosen = outage[(outage["access"] == "noma") & (outage["split_ratio"] == 0.5)]
+    samples = [
+        g.sort_values("draw")["worst_user_outage"].to_numpy() for _, g in chosen.groupby("cluster_size")
+    ]
+    return stats.statistic_ci(samples, _mean_outage_slope, paired=True)  # the same draws across sizes
+
+
+def evaluate_claim(claim: Claim, results: Results) -> dict[str, Any]:
+    """Measure one claim: value, CI, verdict, and whether the paper's value lies in the CI."""
+    budget = results.budget()
+    row: dict[str, Any] = {"id": claim.id, "claim": claim.claim, "paper": claim.paper, "source": claim.source}
+    a_runs, b_runs = results.get(claim.a), results.get(claim.b)
+    row.update(n_a=len(a_runs), n_b=len(b_runs), a=claim.a, b=claim.b)
+    est: stats.Estimate | None = None
+    bound = None if claim.bound is None else scale_episodes(claim.bound, budget)
+    if claim.kind == "ratio" and a_runs and b_runs:
+        metric = _metric(claim.metric, budget)
+        est = stats.ratio_ci(per_seed(a_runs, metric), per_seed(b_runs, metric))
+        verdict = stats.verdict_direction(est, claim.sign)
+    elif claim.kind == "equivalence" and a_runs:
+        est = early_ratio(a_runs, budget)
+        verdict = stats.verdict_equivalence(est, EQUIVALENCE_MARGIN)
+    elif claim.kind == "at_most" and a_runs:
+        est = stats.mean_ci(per_seed(a_runs, convergence_episode))
+        verdict = stats.verdict_at_most(est, bound)
+    elif claim.kind == "slope" and (est := outage_slope(results)) is not None:
+        row.update(n_a=est.n, a=OUTAGE)
+        verdict = stats.verdict_direction(est, claim.sign)
+    else:
+        verdict = stats.INCONCLUSIVE
+    compared = [runs for runs in (a_runs, b_runs) if runs]
+    if est is not None and claim.metric == "convergence" and not all(map(learned, compared)):
+        # "Episodes to converge" times the rise to a curve's own final level: with no measurable rise it
+        # times noise, and a verdict on it would say nothing about learning speed.
+        verdict = stats.INCONCLUSIVE
+        row["note"] = "no measurable learning"
+    percent = claim.kind in ("ratio", "equivalence")
+    row.update(
+        unit="relative" if percent else ("episodes" if claim.kind == "at_most" else "outage per user"),
+        measured=np.nan if est is None else est.value,
+        ci_low=np.nan if est is None else est.low,
+        ci_high=np.nan if est is None else est.high,
+        measured_text="no runs"
+        if est is None
+        else stats.format_ci(est, percent=percent, digits=1 if percent else 3)
+        + (f" ({row['note']})" if "note" in row else ""),
+        verdict=verdict,
+        bound=bound,
+    )
+    expected = bound if claim.kind == "at_most" else claim.paper_value
+    inside = (
+        None if est is None or expected is None or claim.kind != "ratio" else stats.contains(est, expected)
+    )
+    row["paper_in_ci"] = {None: "n/a", True: "yes", False: "no"}[inside]
+    return row
+
+
+# ---------------------------------------------------------------------- diagnostics and bookkeeping
+def column(rows: Sequence[Mapping[str, str]], name: str) -> np.ndarray:
+    """One column of rows read as strings (:func:`experiments.results.read_rows`), as floats."""
+    return np.array([float(r[name]) for r in rows])
+
+
+def median_ci(values: np.ndarray) -> stats.Estimate:
+    """Median with its 95 % bootstrap CI (the values taken as independent)."""
+    return stats.statistic_ci((values,), np.median, paired=False)
+
+
+def column_medians(rows: Sequence[Mapping[str, str]]) -> dict[str, float]:
+    """The median of every column (NaNs left out)."""
+    return {k: float(np.nanmedian([float(r[k]) for r in rows])) for k in rows[0]}
+
+
+def busy_seconds(log: Sequence[Mapping[str, Any]]) -> float:
+    """Seconds during which at least one campaign invocation ran (overlapping invocations count once)."""
+    total, end = 0.0, -np.inf
+    for start, finish in sorted((e["started"], e["finished"]) for e in log):
+        total += max(0.0, finish - max(start, end))
+        end = max(end, finish)
+    return total
+
+
+def worker_seconds(results: Results) -> float:
+    """Worker time of every finished run, added up (runs in parallel count each)."""
+    return sum(float(r.meta.get("wall_s", 0.0)) for rs in results.runs.values() for r in rs)
+
+
+def run_seconds_by_algo(results: Results) -> dict[str, tuple[int, float]]:
+    """Per ALGO: trained runs and their median wall time (train + evaluation), in ALGO order."""
+    by_algo: dict[str, list[float]] = {}
+    for run in (r for rs in results.runs.values() for r in rs):
+        if run.meta["kind"] == "train":
+            by_algo.setdefault(run.meta["algo"], []).append(
+                float(run.meta["train_wall_s"]) + run.meta["eval_wall_s"]
+            )
+    return {algo: (len(times), statistics.median(times)) for algo, times in sorted(by_algo.items())}
