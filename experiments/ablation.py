@@ -27,7 +27,6 @@ Run: ``python -m experiments.ablation [--docs docs] [--q-run results/D1/sdqn_ban
 from __future__ import annotations
 
 import argparse
-import csv
 import dataclasses
 import types
 from pathlib import Path
@@ -41,7 +40,10 @@ from envs.uav_noma.channel import draw_fading
 from envs.uav_noma.policies import GreedyPolicy
 from envs.uav_noma.reward import candidate_rates_bps, candidate_rewards
 from experiments import stats
-from experiments.evaluation import EVAL_SEEDS, evaluate
+from experiments.evaluation import EVAL_SEEDS, evaluate, load_model
+from experiments.launch import zoo_env_kwargs
+from experiments.registry import SDQN_BANDIT
+from experiments.results import read_spec, write_csv
 
 SDQN_PLUS_BLOCKS = [[7, 1], [7, 3], [7, 9], [7, 9], [7, 9]]
 """Moves × gears per cluster-size block (zoo_configs/sdqn_plus.yml's ``action_blocks``)."""
@@ -297,11 +299,10 @@ def regression_ceiling(
 
 
 def _write_rows(rows: list[dict[str, Any]], out: Path) -> None:
+    """One CSV row per dict, the columns of the first (a missing value is written empty)."""
     out.parent.mkdir(parents=True, exist_ok=True)
-    with open(out, "w", newline="") as file:
-        writer = csv.DictWriter(file, fieldnames=list(rows[0]))
-        writer.writeheader()
-        writer.writerows(rows)
+    header = list(rows[0])
+    write_csv(out, header, [[row.get(k, "") for k in header] for row in rows])
     print(f"wrote {out}")
 
 
@@ -309,7 +310,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--docs", type=Path, default=Path("docs"))
     parser.add_argument("--episodes", type=int, default=len(EVAL_SEEDS))
-    parser.add_argument("--q-run", type=Path, default=Path("results/D1/sdqn_bandit/seed0"))
+    parser.add_argument("--q-run", type=Path, default=Path("results") / SDQN_BANDIT / "seed0")
     parser.add_argument("--snr-episodes", type=int, default=4, help="episodes of the signal-to-noise check")
     parser.add_argument("--regression-ceiling", action="store_true", help="only the SDQN+ regression ceiling")
     args = parser.parse_args()
@@ -332,10 +333,6 @@ def main() -> None:
     print(f"median move signal / fading noise: {np.median([r['ratio'] for r in snr]):.3f} ({len(snr)} turns)")
     _write_rows(snr, args.docs / "figures" / "reward_snr.csv")
     if args.q_run.is_dir():
-        from experiments.evaluation import load_model
-        from experiments.launch import zoo_env_kwargs
-        from experiments.results import read_spec
-
         spec = read_spec(args.q_run)
         env_kwargs = {**zoo_env_kwargs(spec["algo"]), **spec["budget"]["env_kwargs"], **spec["env_kwargs"]}
         (final,) = args.q_run.glob("logs/*/*/UAVNoma-v0.zip")
