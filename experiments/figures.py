@@ -33,12 +33,11 @@ from experiments.metrics import (
     ablation_table,
     curve_stats,
     evaluate_claim,
+    f4_point_estimate,
     f4_reading,
     ladder_table,
     outage_table,
     reference_estimate,
-    reference_samples,
-    seed_samples,
     trace_stats,
 )
 from experiments.registry import (
@@ -337,9 +336,8 @@ def figure_f4(results: Results, out: Path) -> FigureInfo:
                 counts[key] = len(runs)
                 if not runs:
                     continue
-                samples, over = reference_samples(runs) if policy == "greedy" else seed_samples(runs)
+                samples, over, est = f4_point_estimate(runs, deterministic=policy == "greedy")
                 values[policy][(n_uavs, n_users, speed, power)] = samples
-                est = stats.mean_ci(list(samples.values()))
                 points.append((speed, est))
                 rows.append(
                     [

@@ -255,6 +255,17 @@ def f4_reading(values: Mapping[F4Point, Mapping[int, float]]) -> str:
     return "; ".join(parts)
 
 
+def f4_point_estimate(
+    runs: Sequence[RunData], deterministic: bool
+) -> tuple[dict[int, float], str, stats.Estimate]:
+    """One F4 point of one policy: its final throughputs by sample, what the samples are, mean and CI.
+
+    :param deterministic: a scripted reference (greedy): one run's evaluation episodes are the samples.
+    """
+    samples, over = reference_samples(runs) if deterministic else seed_samples(runs)
+    return samples, over, stats.mean_ci(list(samples.values()))
+
+
 def f4_shares(results: Results) -> dict[float, stats.Estimate]:
     """SDQN's final throughput as a share of greedy's at each user speed (F4, the default U, K, P_max);
     greedy, deterministic, counts as a constant. Only the speeds where both have a run."""
