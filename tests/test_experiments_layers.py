@@ -1,6 +1,6 @@
 """experiments/ by layer: imports point one way, nothing imports a layer above it, no cycles.
 
-The layers (MODEL.md §12): ``registry`` (what the runs are) ← ``results`` (the files) ←
+The layers (MODEL.md §12.4): ``registry`` (what the runs are) ← ``results`` (the files) ←
 ``metrics`` / ``launch`` (the numbers; how a run trains) ← ``campaign`` / ``figures`` / ``report`` /
 ``check`` ← the entry points. The imports are read from the source with ``ast`` (also those inside
 functions), so a lazy import cannot hide a circle. Run keys ``<figure>/<variant>`` are spelled out in
