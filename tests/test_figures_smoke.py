@@ -243,6 +243,26 @@ def test_claim_is_exclusive_and_done_runs_are_skipped(tmp_path: Path) -> None:
     assert is_done(folder) and not claim(folder)  # finished: never claimed again
 
 
+def test_result_csvs_are_the_bytes_csv_writer_wrote(tmp_path: Path) -> None:
+    """results.write_csv goes through pandas but writes what csv.writer did, so committed results stay
+    as they are: each value as str (an int stays an int among floats), minimal quoting, \r\n."""
+    import csv
+    import io
+
+    rng = np.random.default_rng(0)
+    values = rng.normal(0, 1, 50) * 10.0 ** rng.integers(-20, 20, 50)
+    rows = [[0, float(v), np.float64(v), "noma" if i % 2 else "a,b", np.int64(i), round(float(v), 6), True]
+            for i, v in enumerate(values)]  # fmt: skip
+    rows.append([1.5, 2, 3, 'say "x"', 4, -0.0, False])
+    header = ["episode", "mean", "np", "text", "index", "rounded", "flag"]
+    expected = io.StringIO(newline="")
+    csv.writer(expected).writerows([header, *rows])
+    results.write_csv(tmp_path / "t.csv", header, rows)
+    assert (tmp_path / "t.csv").read_bytes() == expected.getvalue().encode()
+    results.write_csv(tmp_path / "empty.csv", header, [])
+    assert (tmp_path / "empty.csv").read_bytes() == (",".join(header) + "\r\n").encode()
+
+
 def test_stale_and_foreign_locks(tmp_path: Path) -> None:
     folder = tmp_path / "run"
     folder.mkdir()
