@@ -19,6 +19,7 @@ from envs.uav_noma.mobility import (
     plan_routes,
     positions_at,
     street_graph,
+    user_start_points,
 )
 
 CFG = ScenarioConfig()
@@ -266,3 +267,94 @@ def test_routes_properties_small_maps(
     np.testing.assert_allclose(positions_at(r, float(r.duration_s.max())), m.cell_center_m(dest), atol=1e-9)
     assert_route_on_streets(m, r)
     assert_cells_adjacent(m, r)
+
+
+# ---------------------------------------------------------------------- start points, one origin per user
+def test_user_start_points_at_radius_zero_are_the_origin_itself(street_map: StreetMap) -> None:
+    start = user_start_points(street_map, CCC, 6, 3, 0.0)
+    np.testing.assert_array_equal(start, np.broadcast_to(CCC, (6, 2)))  # the CCC, not its cell's centre
+
+
+def test_user_start_points_hand_picked(street_map: StreetMap) -> None:
+    """U = 3 groups at 150 m: ideal points (650, 500), (425, 629.9), (425, 370.1) snap to street centres."""
+    start = user_start_points(street_map, CCC, 6, 3, 150.0)
+    groups = [[645.0, 505.0], [415.0, 625.0], [415.0, 375.0]]
+    np.testing.assert_array_equal(start, groups + groups)  # user k in group k mod U
+    assert street_map.is_street_xy(start).all()
+    # 4 groups at 100 m, one per street leaving the CCC's crossing (each ideal point is a cell corner:
+    # the tie goes to the lowest cell index).
+    np.testing.assert_array_equal(
+        user_start_points(street_map, CCC, 5, 4, 100.0),
+        [[595.0, 505.0], [495.0, 605.0], [395.0, 505.0], [495.0, 405.0], [595.0, 505.0]],
+    )
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    n_users=st.integers(0, 12),
+    n_groups=st.integers(1, 6),
+    radius_m=st.floats(1.0, 500.0),
+)
+def test_user_start_points_properties(
+    street_map: StreetMap, n_users: int, n_groups: int, radius_m: float
+) -> None:
+    start = user_start_points(street_map, CCC, n_users, n_groups, radius_m)
+    assert start.shape == (n_users, 2)
+    assert street_map.is_street_xy(start).all()
+    group = np.arange(n_users) % n_groups
+    for k in range(n_users):  # same group, same point; every point near its ideal point
+        np.testing.assert_array_equal(start[k], start[group[k]])
+        angle = 2 * np.pi * group[k] / n_groups
+        ideal = CCC + radius_m * np.array([np.cos(angle), np.sin(angle)])
+        # a building block is 80 m wide: a street cell centre lies within half a block and a cell of any point
+        assert np.linalg.norm(start[k] - ideal) <= (100 - 20) / 2 + 10 * np.sqrt(2)
+
+
+def test_user_start_points_bad_input(street_map: StreetMap) -> None:
+    with pytest.raises(ValueError, match="n_groups=0"):
+        user_start_points(street_map, CCC, 6, 0, 10.0)
+    with pytest.raises(ValueError, match=r"radius_m=-1\.0"):
+        user_start_points(street_map, CCC, 6, 3, -1.0)
+    with pytest.raises(ValueError, match="n_users=True"):
+        user_start_points(street_map, CCC, True, 3, 10.0)
+
+
+def test_one_origin_is_the_same_as_that_origin_for_every_user(
+    street_map: StreetMap, routes: tuple[np.ndarray, Routes]
+) -> None:
+    dest, r = routes
+    tiled = plan_routes(street_map, np.tile(CCC, (len(dest), 1)), dest)
+    np.testing.assert_array_equal(tiled.waypoints_xy_m, r.waypoints_xy_m)
+    np.testing.assert_array_equal(tiled.arrival_time_s, r.arrival_time_s)
+
+
+@settings(max_examples=20, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    n_users=st.integers(1, 8),
+    radius_m=st.sampled_from([0.0, 60.0, 150.0]),
+)
+def test_routes_from_one_origin_per_user_match_a_loop_over_users(
+    street_map: StreetMap, seed: int, n_users: int, radius_m: float
+) -> None:
+    """The batched routes (one Dijkstra over the distinct start cells) equal one call per user."""
+    rng = np.random.default_rng(seed)
+    origins = user_start_points(street_map, CCC, n_users, 3, radius_m)
+    origins = origins + rng.uniform(-4.0, 4.0, origins.shape) * (radius_m > 0)  # anywhere in the start cell
+    dest = draw_destinations(rng, street_map, n_users, CCC, CFG.min_destination_distance_m)
+    r = plan_routes(street_map, origins, dest)
+    np.testing.assert_array_equal(positions_at(r, 0.0), origins)
+    for k in range(n_users):
+        alone = plan_routes(street_map, origins[k], dest[k : k + 1])
+        assert r.duration_s[k] == alone.duration_s[0]
+        for t in (0.0, 0.4, 3.0, 25.0, 80.0, 1e4):
+            np.testing.assert_array_equal(positions_at(r, t)[k], positions_at(alone, t)[0])
+    assert_route_on_streets(street_map, r)
+    assert_cells_adjacent(street_map, r)
+
+
+def test_per_user_origins_bad_input(street_map: StreetMap) -> None:
+    with pytest.raises(ValueError, match=r"shape \(3, 2\): expected \(2,\) or \(K, 2\), K = 2"):
+        plan_routes(street_map, np.tile(CCC, (3, 1)), np.array([5050, 5051]))
+    with pytest.raises(ValueError, match=r"origin_xy_m=\[\[55.0, 55.0\]\]"):
+        plan_routes(street_map, np.array([CCC, [55.0, 55.0]]), np.array([5050, 5051]))

@@ -6,9 +6,9 @@ The area is a raster of square cells indexed ``[ix, iy]``; cell ``(ix, iy)`` cov
 
 A cell is street when ``(ix·c) mod pitch < width`` or ``(iy·c) mod pitch < width``; the rest are building
 blocks, impassable. Each street cell carries a debris cost C ~ U(0, f·V_max) and a speed V_max − C.
-Users start at the CCC and follow the fastest route to their destination; the route is one
-``scipy.sparse.csgraph.dijkstra`` call from the CCC per episode, and :func:`positions_at` interpolates all
-users at once every time step.
+Users start at or near the CCC (:func:`user_start_points`) and follow the fastest route to their
+destination; the routes are one ``scipy.sparse.csgraph.dijkstra`` call from the users' start cells, and
+:func:`positions_at` interpolates all users at once every time step.
 """
 
 from __future__ import annotations
@@ -31,6 +31,7 @@ __all__ = [
     "plan_routes",
     "positions_at",
     "street_graph",
+    "user_start_points",
 ]
 
 
@@ -182,23 +183,63 @@ def draw_destinations(
     return rng.choice(candidates, size=int(n_users))
 
 
-def plan_routes(street_map: StreetMap, origin_xy_m: np.ndarray, destination_cells: np.ndarray) -> Routes:
-    """Fastest routes from the origin to every destination, by one Dijkstra from the origin cell.
+def user_start_points(
+    street_map: StreetMap, origin_xy_m: np.ndarray, n_users: int, n_groups: int, radius_m: float
+) -> np.ndarray:
+    """Where each user starts (MODEL.md §3.3): at the origin, or in groups round it. No randomness.
 
-    A route goes from ``origin_xy_m`` straight to the centre of its cell (at that cell's speed), then cell
-    centre to cell centre along scipy's shortest path, each half cell at its own speed. A destination in the
-    origin cell gives a route that ends at that cell's centre.
+    ``radius_m`` = 0: every user starts on the origin point itself. ``radius_m`` > 0: user k belongs to
+    group k mod ``n_groups``; group j starts at the centre of the street cell nearest to
+    ``origin + radius_m·(cos 2πj/n_groups, sin 2πj/n_groups)`` (ties: the lowest cell index).
 
-    :param origin_xy_m: (2,) the CCC (m); must lie on a street cell.
-    :param destination_cells: (K,) flat indices of street cells.
+    :param origin_xy_m: (2,) the CCC (m).
+    :param n_users: K.
+    :param n_groups: number of groups (U in the env), ≥ 1.
+    :param radius_m: distance of the groups' ideal points from the origin (m), ≥ 0.
+    :return: (K, 2) start points (m), on street cells when ``radius_m`` > 0.
     """
     origin = _as_xy(origin_xy_m, "origin_xy_m").reshape(2)
+    for name, value, low in (("n_users", n_users, 0), ("n_groups", n_groups, 1)):
+        if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < low:
+            raise ValueError(f"{name}={value!r} is invalid: expected an integer ≥ {low}")
+    if not (np.isfinite(radius_m) and radius_m >= 0):
+        raise ValueError(f"radius_m={radius_m!r} is invalid: expected a finite distance ≥ 0")
+    if radius_m == 0:
+        return np.tile(origin, (int(n_users), 1))
+    angle = 2 * np.pi * np.arange(n_groups) / n_groups
+    ideal = origin + radius_m * np.column_stack([np.cos(angle), np.sin(angle)])  # (groups, 2)
+    street_cells = np.flatnonzero(street_map.is_street.ravel())
+    centres = street_map.cell_center_m(street_cells)  # (S, 2)
+    nearest = np.argmin(np.linalg.norm(ideal[:, None] - centres[None], axis=-1), axis=1)  # (groups,)
+    return centres[nearest][np.arange(n_users) % n_groups]
+
+
+def plan_routes(street_map: StreetMap, origin_xy_m: np.ndarray, destination_cells: np.ndarray) -> Routes:
+    """Fastest routes from each user's origin to its destination, by one Dijkstra from the origin cells.
+
+    A route goes from its origin point straight to the centre of that point's cell (at that cell's speed),
+    then cell centre to cell centre along scipy's shortest path, each half cell at its own speed. A
+    destination in the origin cell gives a route that ends at that cell's centre.
+
+    :param origin_xy_m: (2,) one origin for every user (the CCC), or (K, 2) one per user (m); each must
+        lie on a street cell.
+    :param destination_cells: (K,) flat indices of street cells.
+    """
+    dest = np.asarray(destination_cells).reshape(-1)
+    origins = _as_xy(origin_xy_m, "origin_xy_m")
+    if origins.ndim == 1:
+        origins = np.broadcast_to(origins, (dest.size, 2))
+    if origins.shape != (dest.size, 2):
+        raise ValueError(
+            f"origin_xy_m has shape {origins.shape}: expected (2,) or (K, 2), K = {dest.size} destinations"
+        )
     n_nodes = street_map.n_cells**2
     street = street_map.is_street.ravel()
-    origin_cell = int(street_map.cell_of(origin))
-    if not street_map.is_street_xy(origin):
-        raise ValueError(f"origin_xy_m={origin.tolist()} is invalid: expected a point on a street cell")
-    dest = np.asarray(destination_cells).reshape(-1)
+    on_street = street_map.is_street_xy(origins)
+    if not np.all(on_street):
+        raise ValueError(
+            f"origin_xy_m={origins[~on_street].tolist()} is invalid: expected points on street cells"
+        )
     if dest.size and (not np.issubdtype(dest.dtype, np.integer) or dest.min() < 0 or dest.max() >= n_nodes):
         raise ValueError(
             f"destination_cells={dest!r} is invalid: expected flat cell indices in [0, {n_nodes})"
@@ -206,18 +247,23 @@ def plan_routes(street_map: StreetMap, origin_xy_m: np.ndarray, destination_cell
     if not np.all(street[dest]):
         raise ValueError(f"destination_cells={dest[~street[dest]]!r} are invalid: expected street cells")
     speed = street_map.speed_mps.ravel()
+    if dest.size == 0:  # no user: no route (and no Dijkstra source)
+        return Routes(_readonly(np.empty((0, 2, 2))), _readonly(np.zeros((0, 2))), _readonly(np.empty(0)))
+    origin_cell = street_map.cell_of(origins)  # (K,)
+    sources, source_of = np.unique(origin_cell, return_inverse=True)  # one Dijkstra row per distinct cell
 
-    dist_s, pred = dijkstra(street_map.graph, directed=True, indices=origin_cell, return_predecessors=True)
-    moves = np.isfinite(dist_s[dest]) & (speed[origin_cell] > 0)  # False only when V_max = 0
+    dist_s, pred = dijkstra(street_map.graph, directed=True, indices=sources, return_predecessors=True)
+    dist_s, pred = dist_s.reshape(len(sources), -1), pred.reshape(len(sources), -1)  # (sources, n²)
+    moves = np.isfinite(dist_s[source_of, dest]) & (speed[origin_cell] > 0)  # False only when V_max = 0
 
     # Walk back from all destinations at once; the loop runs over path length, vectorized over users.
     cur = np.where(moves, dest, origin_cell)
     back = [cur]
     while np.any(cur != origin_cell):
-        cur = np.where(cur != origin_cell, pred[cur], origin_cell)
+        cur = np.where(cur != origin_cell, pred[source_of, cur], origin_cell)
         back.append(cur)
     back = np.stack(back, axis=1)  # (K, P): destination … origin, then origin repeated
-    n_path = np.count_nonzero(back != origin_cell, axis=1) + 1  # cells on each path, origin included
+    n_path = np.count_nonzero(back != origin_cell[:, None], axis=1) + 1  # cells on each path, origin included
     order = n_path[:, None] - 1 - np.arange(back.shape[1])  # reverse each row, pad with the destination
     path = np.take_along_axis(back, np.maximum(order, 0), axis=1)  # (K, P): origin … destination …
 
@@ -225,7 +271,7 @@ def plan_routes(street_map: StreetMap, origin_xy_m: np.ndarray, destination_cell
     border = (centre[:, :-1] + centre[:, 1:]) / 2  # (K, P-1, 2), shared edge of consecutive cells
     K, P = path.shape
     waypoints = np.empty((K, 2 * P, 2))
-    waypoints[:, 0] = origin
+    waypoints[:, 0] = origins
     waypoints[:, 1::2] = centre
     waypoints[:, 2::2] = border
 
@@ -233,11 +279,11 @@ def plan_routes(street_map: StreetMap, origin_xy_m: np.ndarray, destination_cell
     step = path[:, 1:] != path[:, :-1]  # False on padding
     leg_s = np.zeros((K, 2 * P - 1))
     with np.errstate(divide="ignore", invalid="ignore"):
-        leg_s[:, 0] = np.linalg.norm(centre[:, 0] - origin, axis=-1) / speed[origin_cell]
+        leg_s[:, 0] = np.linalg.norm(centre[:, 0] - origins, axis=-1) / speed[origin_cell]
         leg_s[:, 1::2] = np.where(step, half_cell_m / speed[path[:, :-1]], 0.0)  # centre → border
         leg_s[:, 2::2] = np.where(step, half_cell_m / speed[path[:, 1:]], 0.0)  # border → next centre
     arrival = np.concatenate([np.zeros((K, 1)), np.cumsum(leg_s, axis=1)], axis=1)
-    waypoints[~moves] = origin
+    waypoints[~moves] = origins[~moves, None]
     arrival[~moves, 1:] = np.inf
     return Routes(_readonly(waypoints), _readonly(arrival), _readonly(arrival[:, -1].copy()))
 
