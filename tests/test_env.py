@@ -22,7 +22,8 @@ VARIANTS = {
     "no_recluster": {"recluster_interval_s": None},
     "equal_clusters": {"equal_clusters": True},
     "mask_out_of_box": {"mask_out_of_box": True},
-    "fixed_destinations": {"fixed_destinations": True},
+    "scenario_seed": {"scenario_seed": 3},
+    "user_start": {"user_start_radius_m": 150.0},
     "no_fading": {"fading": False},
     "extra_obs": {
         "observe_agent_index": True,

@@ -16,6 +16,9 @@ from typing import Any
 ACCESS_SCHEMES = ("noma", "oma")
 CHANNEL_MODELS = ("3gpp", "paper")
 REWARD_SHAPINGS = ("none", "action_mean", "mean_rate")
+PAPER_USER_START_RADIUS_M = 150.0
+"""``user_start_radius_m`` of the paper's first interval (MODEL.md §3.3): three pairs 150 m from the CCC,
+as far out as the UAVs may start, so weighted K-means serves "2 users each" at t = 0 (U, K = 3, 6)."""
 
 
 @dataclass(frozen=True)
@@ -107,10 +110,23 @@ class ScenarioConfig:
     """Street width (m)."""
     min_destination_distance_m: float = 200.0
     """Destinations are street cells at least this far from the CCC (m)."""
-    fixed_destinations: bool = False
-    """Draw destinations once per env instead of every episode."""
+    user_start_radius_m: float = 0.0
+    """Where users start (MODEL.md §3.3): 0 puts every user on the CCC (today's episodes). r > 0 splits
+    the users round-robin into U groups (user k in group k mod U); group j starts at the street-cell
+    centre nearest to CCC + r·(cos 2πj/U, sin 2πj/U) (m). No randomness. The paper's "users start off
+    close to the CCC", served "2 users each" in the first interval: :data:`PAPER_USER_START_RADIUS_M`."""
+    scenario_seed: int | None = None
+    """The paper regime (MODEL.md §13): one seed for everything that defines the scenario, the street map,
+    its debris and every user's destination (and so route), identical in every env that sets it, whatever
+    its reset seeds; the map is the one ``map_seed`` = scenario_seed would give. Only the UAV starts, the
+    K-means starts and the fading follow the reset seed. ``None``: destinations are redrawn every episode.
+    Excludes ``map_seed``."""
     map_seed: int | None = None
-    """Seed of the street map and debris; ``None``: drawn from the env's first reset seed."""
+    """Seed of the street map and debris only (destinations still redrawn every episode); ``None``: drawn
+    from the env's first reset seed (or from ``scenario_seed``)."""
+    fixed_destinations: bool = False
+    """Removed; only ``False`` is accepted. ``True`` used to draw destinations once per env from its first
+    reset, so a fresh evaluation env got other destinations than training: use ``scenario_seed``."""
 
     # --- reward and observation (MODEL.md §7, §8) ---
     reward_scale: float = 0.1
@@ -228,12 +244,39 @@ class ScenarioConfig:
             _fail("street_width_m", self.street_width_m, f"less than street_pitch_m ({self.street_pitch_m})")
         if self.recluster_interval_s is not None and not self.recluster_interval_s > 0:
             _fail("recluster_interval_s", self.recluster_interval_s, "a positive number of seconds or None")
-        if self.map_seed is not None and (not isinstance(self.map_seed, int) or self.map_seed < 0):
-            _fail("map_seed", self.map_seed, "a non-negative int or None")
+        self._validate_scenario()
         if self.uav_init_radius_m > self.area_size_m / 2:
             _fail(
                 "uav_init_radius_m",
                 self.uav_init_radius_m,
+                f"at most area_size_m / 2 = {self.area_size_m / 2}",
+            )
+
+    def _validate_scenario(self) -> None:
+        """The seeds of the scenario and where users start (MODEL.md §3.3, §13)."""
+        for name in ("map_seed", "scenario_seed"):
+            value = getattr(self, name)
+            if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < 0):
+                _fail(name, value, "an integer ≥ 0 or None")
+        if self.scenario_seed is not None and self.map_seed is not None:
+            _fail(
+                "map_seed",
+                self.map_seed,
+                f"None when scenario_seed is set (scenario_seed={self.scenario_seed} fixes the map and its "
+                "debris too; set one of the two)",
+            )
+        if self.fixed_destinations is not False:
+            _fail(
+                "fixed_destinations",
+                self.fixed_destinations,
+                "False (the option was removed: it fixed destinations per env only, so evaluation envs got "
+                "others; set scenario_seed=<int ≥ 0> to fix map, debris and destinations in every env)",
+            )
+        _check_nonnegative(self, "user_start_radius_m")
+        if self.user_start_radius_m > self.area_size_m / 2:
+            _fail(
+                "user_start_radius_m",
+                self.user_start_radius_m,
                 f"at most area_size_m / 2 = {self.area_size_m / 2}",
             )
 

@@ -42,7 +42,14 @@ from envs.uav_noma.actions import HOVER, MOVES, ActionTable, allowed_moves, appl
 from envs.uav_noma.channel import draw_fading, mean_channel_gain
 from envs.uav_noma.clustering import cluster_users
 from envs.uav_noma.config import ScenarioConfig
-from envs.uav_noma.mobility import StreetMap, draw_destinations, make_street_map, plan_routes, positions_at
+from envs.uav_noma.mobility import (
+    StreetMap,
+    draw_destinations,
+    make_street_map,
+    plan_routes,
+    positions_at,
+    user_start_points,
+)
 from envs.uav_noma.noma import acting_uav_rates_bps
 from envs.uav_noma.observation import csi_of_snr, snr_db_of_gain, state_of_csi, user_offsets
 from envs.uav_noma.reward import (
@@ -54,6 +61,8 @@ from envs.uav_noma.reward import (
 )
 
 _SEED_SPAN = 2**31 - 1
+_MAP_STREAM = 0x3A9  # spawn keys: independent streams of one seed (the map of a reset seed, ...)
+_DESTINATION_STREAM = 0xDE5  # ... the destinations of a scenario_seed
 _ALL_MOVES = np.arange(len(MOVES))
 
 
@@ -194,12 +203,22 @@ class UAVNomaEnv(gym.Env):
         cfg, rng = self.cfg, self.np_random
         if self._street_map is None:  # drawn once per env (MODEL.md §3)
             self._street_map = make_street_map(self._map_rng(seed), cfg)
-        if self._destination_cells is None or not cfg.fixed_destinations:
-            self._destination_cells = draw_destinations(
-                rng, self._street_map, cfg.n_users, self._ccc, cfg.min_destination_distance_m
+            self._user_start_xy = user_start_points(
+                self._street_map, self._ccc, cfg.n_users, cfg.n_uavs, cfg.user_start_radius_m
             )
-        self._routes = plan_routes(self._street_map, self._ccc, self._destination_cells)
-        self._destinations_xy = self._street_map.cell_center_m(self._destination_cells)
+        if self._destination_cells is None or cfg.scenario_seed is None:
+            # The scenario's destinations come from scenario_seed alone (MODEL.md §13), never from `rng`,
+            # so every env that sets it has the same routes and the episode's stream is left untouched.
+            scenario = cfg.scenario_seed is not None
+            self._destination_cells = draw_destinations(
+                np.random.default_rng([cfg.scenario_seed, _DESTINATION_STREAM]) if scenario else rng,
+                self._street_map,
+                cfg.n_users,
+                self._ccc,
+                cfg.min_destination_distance_m,
+            )
+            self._routes = plan_routes(self._street_map, self._user_start_xy, self._destination_cells)
+            self._destinations_xy = self._street_map.cell_center_m(self._destination_cells)
         self._user_xy = positions_at(self._routes, 0.0)
 
         radius = cfg.uav_init_radius_m * np.sqrt(rng.uniform(size=cfg.n_uavs))  # uniform on the disk
@@ -306,15 +325,17 @@ class UAVNomaEnv(gym.Env):
 
     # ------------------------------------------------------------------ internals
     def _map_rng(self, seed: int | None) -> np.random.Generator:
-        """Generator of the street map: ``map_seed``, else derived from the first reset's seed.
+        """Generator of the street map: ``scenario_seed`` or ``map_seed`` (the same map for the same
+        value), else derived from the first reset's seed.
 
         Kept apart from ``self.np_random`` so that ``reset(seed=s)`` gives the same episode on the
         first and on every later call (the map is drawn only on the first).
         """
-        if self.cfg.map_seed is not None:
-            return np.random.default_rng(self.cfg.map_seed)
+        fixed = self.cfg.map_seed if self.cfg.scenario_seed is None else self.cfg.scenario_seed
+        if fixed is not None:
+            return np.random.default_rng(fixed)
         if seed is not None:
-            return np.random.default_rng([seed, 0x3A9])  # an independent stream of the same seed
+            return np.random.default_rng([seed, _MAP_STREAM])  # an independent stream of the same seed
         return np.random.default_rng(int(self.np_random.integers(_SEED_SPAN)))
 
     def _advance_time(self) -> bool:
