@@ -137,8 +137,13 @@ def scenario_configs(draw: st.DrawFn) -> dict:
         "max_user_speed_mps": draw(st.floats(0.0, 30.0)),
         "debris_max_fraction": draw(st.floats(0.0, 0.9)),
         "min_destination_distance_m": draw(st.floats(0.0, area / 4)),
-        "fixed_destinations": draw(st.booleans()),
-        "map_seed": draw(st.one_of(st.none(), st.integers(0, 2**31 - 1))),
+        **draw(
+            st.one_of(
+                st.fixed_dictionaries({"map_seed": st.one_of(st.none(), st.integers(0, 2**31 - 1))}),
+                st.fixed_dictionaries({"scenario_seed": st.integers(0, 2**31 - 1)}),
+            )
+        ),
+        "user_start_radius_m": draw(st.sampled_from([0.0, 0.0, area / 8, area / 4])),
         "observe_agent_index": draw(st.booleans()),
         "observe_cluster_size": draw(st.booleans()),
         "observe_time_to_go": draw(st.booleans()),
