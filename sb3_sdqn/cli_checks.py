@@ -125,33 +125,7 @@ def check_choice(name: str, value: str, choices: Sequence[str]) -> None:
         raise CLIError(f"unknown {name} {value!r}{hint}; valid: {', '.join(choices)}")
 
 
-def read_config(path: str | os.PathLike, env_id: str) -> dict[str, Any]:
-    """The hyperparameters of ``env_id`` (or ``default``) in a zoo YAML, checked to be a mapping."""
-    path = Path(path)
-    if not path.is_file():
-        raise CLIError(f"--conf-file {path}: no such file")
-    if path.suffix not in (".yml", ".yaml"):
-        raise CLIError(f"--conf-file {path}: expected a .yml or .yaml file")
-    try:
-        content = yaml.safe_load(path.read_text())
-    except (yaml.YAMLError, UnicodeDecodeError, OSError) as e:
-        raise CLIError(f"--conf-file {path}: not valid YAML{_yaml_error(e)}") from None
-    if not isinstance(content, dict):
-        raise CLIError(f"--conf-file {path}: expected a mapping of env ids to hyperparameters")
-    section = content.get(env_id, content.get("default"))
-    if section is None:
-        raise CLIError(f"--conf-file {path}: no section {env_id!r} (or 'default'); it has {sorted(content)}")
-    if not isinstance(section, dict):
-        raise CLIError(
-            f"--conf-file {path}: section {env_id!r} is a {type(section).__name__}, expected a mapping"
-        )
-    env_kwargs = section.get("env_kwargs", {})
-    if env_kwargs is not None and not isinstance(env_kwargs, dict):
-        raise CLIError(f"--conf-file {path}: env_kwargs is {env_kwargs!r}, expected a mapping")
-    return section
-
-
-def _yaml_error(e: Exception) -> str:
+def yaml_error_text(e: Exception) -> str:
     """`` at line L, column C: <problem>`` for a YAML syntax error, else ``: <error>``."""
     mark = getattr(e, "problem_mark", None)
     if isinstance(e, yaml.MarkedYAMLError) and mark is not None:
@@ -245,7 +219,7 @@ def read_run_yaml(path: Path, trusted: bool = False) -> Any:
             "pass --unsafe-load (UNSAFE_LOAD=1) only if you trust this run folder"
         ) from None
     except (yaml.YAMLError, UnicodeDecodeError, OSError) as e:
-        raise CLIError(f"{path}: not valid YAML{_yaml_error(e)}") from None
+        raise CLIError(f"{path}: not valid YAML{yaml_error_text(e)}") from None
 
 
 def _named_classes(entry: Any) -> list[str]:

@@ -21,6 +21,12 @@ Every input is checked before the episode starts (algorithm, env, run folder and
 model's action space is the env's, the animation folder); bad input is one line on stderr
 (``sb3_sdqn.enjoy: error: ...``) and exit code 2.
 
+The env played is the run's own: the ``env_kwargs`` of its ``config.yml`` (the env it was trained
+on), then those of its ``args.yml`` (the training command line's) and ``--env-kwargs`` merged over
+them key by key (:func:`sb3_sdqn.zoo.merge_env_kwargs`). rl-zoo3's ``enjoy`` would instead *replace*
+the config's with ``args.yml``'s, so a run trained with ``--env-kwargs`` would be played without its
+YAML's ``env_kwargs``; here rl-zoo3 builds the env from the merged dict that the checks used.
+
 ``--no-render`` is always passed (rl-zoo3 would otherwise open a "human" window). Example::
 
     python -m sb3_sdqn.enjoy --algo sdqn --env UAVNoma-v0 --gym-packages envs -f logs \\
@@ -34,7 +40,7 @@ import contextlib
 import io
 import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -46,7 +52,7 @@ from sb3_sdqn import cli_checks, threads
 from sb3_sdqn.cli_checks import CLIError
 from sb3_sdqn.train import UNSAFE_FLAG, _allow_listed, _Parser, _store_dict, check_algo_and_env
 from sb3_sdqn.wrappers import ANIMATION_ENV_VAR, REPORT_ENV_VAR
-from sb3_sdqn.zoo import register, safe_loading
+from sb3_sdqn.zoo import merge_env_kwargs, register, safe_loading
 
 PROG = "sb3_sdqn.enjoy"
 
@@ -81,10 +87,11 @@ def episode_steps(env: Any) -> int | None:
     return None if length is None else int(length)
 
 
-def preflight(argv: Sequence[str], animation: str | None, unsafe: bool) -> int | None:
+def preflight(argv: Sequence[str], animation: str | None, unsafe: bool) -> tuple[int | None, dict[str, Any]]:
     """Check an ``enjoy`` run's inputs (after :func:`register`); raise :class:`CLIError`.
 
-    :returns: the steps in one episode of the run's env (:func:`episode_steps`), or None.
+    :returns: the steps in one episode of the run's env (:func:`episode_steps`), or None; and the
+        run's env (module docstring), the one checked against the model.
     """
     parser = _Parser(add_help=False, allow_abbrev=False)
     parser.add_argument("--algo", default="ppo")
@@ -123,13 +130,15 @@ def preflight(argv: Sequence[str], animation: str | None, unsafe: bool) -> int |
         ) from None
     stats_path = Path(log_path) / env_name
     config = cli_checks.read_run_config(stats_path) if unsafe else cli_checks.check_run_folder(stats_path)
-    env_kwargs = dict(config.get("env_kwargs") or {})
+    trained_cli: dict[str, Any] = {}
     run_args = stats_path / "args.yml"
     if run_args.is_file():
         saved = cli_checks.read_run_yaml(run_args, trusted=unsafe) or {}
-        if isinstance(saved, dict) and saved.get("env_kwargs") is not None:
-            env_kwargs = dict(saved["env_kwargs"])
-    env_kwargs.update(_store_dict("--env-kwargs", args.env_kwargs) or {})
+        if isinstance(saved, dict) and isinstance(saved.get("env_kwargs"), dict):
+            trained_cli = saved["env_kwargs"]
+    env_kwargs = merge_env_kwargs(
+        config.get("env_kwargs"), trained_cli, _store_dict("--env-kwargs", args.env_kwargs)
+    )
     env = cli_checks.make_env(args.env, env_kwargs)
     try:
         cli_checks.check_trained_agent(model_path, _allow_listed(algo_class), env, unsafe)
@@ -142,20 +151,39 @@ def preflight(argv: Sequence[str], animation: str | None, unsafe: bool) -> int |
         cli_checks.check_writable_folder("--animation", Path(animation).parent)
     if args.reward_log:
         cli_checks.check_writable_folder("--reward-log", args.reward_log)
-    return steps
+    return steps, env_kwargs
+
+
+@contextlib.contextmanager
+def building_env_with(env_kwargs: dict[str, Any]) -> Iterator[None]:
+    """While active, rl-zoo3's ``enjoy`` builds its env with ``env_kwargs`` (not its own merge)."""
+    original = rl_zoo3.enjoy.create_test_env
+
+    def create_test_env(*args: Any, **kwargs: Any) -> Any:
+        if "env_kwargs" not in kwargs:  # rl-zoo3 2.9 passes it by name
+            raise RuntimeError("rl_zoo3.enjoy no longer passes env_kwargs= to create_test_env")
+        return original(*args, **{**kwargs, "env_kwargs": dict(env_kwargs)})
+
+    rl_zoo3.enjoy.create_test_env = create_test_env
+    try:
+        yield
+    finally:
+        rl_zoo3.enjoy.create_test_env = original
 
 
 def _enjoy(argv: list[str]) -> None:
     unsafe = UNSAFE_FLAG in argv
     args, animation = enjoy_args([a for a in argv if a != UNSAFE_FLAG])
     register()
+    building_env: contextlib.AbstractContextManager[None] = contextlib.nullcontext()
     if {"-h", "--help"} & set(args):
         print(
             f"sb3_sdqn.enjoy: also --animation PATH.gif (record the first episode) and {UNSAFE_FLAG} "
             "(SB3's unpickling load, for trusted files); rl-zoo3's flags follow.\n"
         )
     else:
-        steps = preflight(args, animation, unsafe)
+        steps, env_kwargs = preflight(args, animation, unsafe)
+        building_env = building_env_with(env_kwargs)
         if steps is not None and not {"-n", "--n-timesteps"} & set(args):
             print(f"Playing one episode: {steps} steps (-n/--n-timesteps to change)")
             args = [*args, "--n-timesteps", str(steps)]
@@ -163,7 +191,7 @@ def _enjoy(argv: list[str]) -> None:
     if animation is not None:
         os.environ[ANIMATION_ENV_VAR] = animation
     sys.argv = [sys.argv[0], *args]
-    with safe_loading(enabled=not unsafe):
+    with safe_loading(enabled=not unsafe), building_env:
         rl_zoo3.enjoy.enjoy()
 
 

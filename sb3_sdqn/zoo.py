@@ -8,7 +8,7 @@ algorithm up by name in three module-level dicts (``rl_zoo3.utils.ALGOS``, which
 Every experiment of MODEL.md §10 is its own name, so its logs land in ``logs/<name>/<env>_<run>``:
 
 =====================  ===================  =====================================================
-name                   class                what differs (only ``env_kwargs`` in its YAML)
+name                   class                what differs (``zoo_configs/<name>.yml``)
 =====================  ===================  =====================================================
 ``sdqn``               MaskedSharedDQN      the proposal
 ``mutual``             MaskedSharedDQN      ``equal_clusters: true`` (mutual-learning benchmark)
@@ -23,21 +23,32 @@ name                   class                what differs (only ``env_kwargs`` in
 
 In this project ``dqn`` IS the paper's independent-DQN baseline (MODEL.md §10), not SB3's DQN: rl-zoo3's
 ``dqn`` entry is replaced, and SB3's plain DQN stays reachable as ``sb3dqn``.
+
+**Configs.** The paper's hyperparameters are written once, in ``sdqn.yml``; the other DQN-family YAMLs
+name it as their ``base`` and add only their ``env_kwargs`` (:func:`read_config` resolves them).
+``sdqn_plus.yml`` and ``maskppo.yml`` have hyperparameters of their own. A run's env is its config's
+``env_kwargs`` with the command line's ``--env-kwargs`` (and a campaign variant's) merged over it key
+by key, by :func:`merge_env_kwargs` alone: preflight, training, enjoy and the campaign all call it.
 """
 
 from __future__ import annotations
 
 import contextlib
+import importlib
 import os
 import re
-from collections.abc import Callable, Iterable, Iterator
+from collections import OrderedDict
+from collections.abc import Callable, Iterable, Iterator, Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
+from pprint import pprint
 from typing import Any, ClassVar
 
 import optuna
 import rl_zoo3.exp_manager
 import rl_zoo3.hyperparams_opt as zoo_opt
 import rl_zoo3.utils
+import yaml
 from huggingface_sb3 import EnvironmentName
 from stable_baselines3 import DQN
 from stable_baselines3.common.base_class import BaseAlgorithm
@@ -45,13 +56,14 @@ from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback
 from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_sdqn.callbacks import AtomicCheckpointCallback, latest_checkpoint
+from sb3_sdqn.cli_checks import CLIError, yaml_error_text
 from sb3_sdqn.dqn import MaskedSharedDQN
 from sb3_sdqn.independent import IndependentDQN
 from sb3_sdqn.policies import ObsKeysExtractor
 from sb3_sdqn.ppo import MaskedObsPPO
 
 SHARED_DQN_NAMES = ("sdqn", "mutual", "sdqn2d", "sdqn_nomask", "sdqn_oma", "sdqn_norecluster", "sdqn_plus")
-"""The experiments that train ``MaskedSharedDQN`` (they differ only by ``env_kwargs``)."""
+"""The experiments that train ``MaskedSharedDQN`` (each has its ``zoo_configs/<name>.yml``)."""
 
 ALGO_CLASSES: dict[str, type[BaseAlgorithm]] = {
     **dict.fromkeys(SHARED_DQN_NAMES, MaskedSharedDQN),
@@ -148,8 +160,97 @@ def config_path(algo: str) -> Path:
 
 
 def config_algos() -> list[str]:
-    """The ALGOs that have a zoo YAML, sorted."""
+    """The ALGOs that have a zoo YAML, sorted (the Makefile's ``ALGOS`` globs the same files)."""
     return sorted(p.stem for p in config_dir().glob("*.yml"))
+
+
+BASE_KEY = "base"
+"""A YAML section's key naming the file whose section (same env) it starts from; see :func:`read_config`."""
+
+
+def merge_env_kwargs(
+    config_kwargs: Mapping[str, Any] | None, *overrides: Mapping[str, Any] | None
+) -> dict[str, Any]:
+    """A run's env: the config's ``env_kwargs``, then each override over it key by key (None: none).
+
+    The one place env settings are merged. Order: the config (YAML) < the command line's
+    ``--env-kwargs`` < a campaign budget < a campaign variant. Why key by key: rl-zoo3 *replaces* the
+    YAML's ``env_kwargs`` with ``--env-kwargs``, so ``ALGO=mutual ARGS='--env-kwargs n_users:4'`` would
+    silently lose ``equal_clusters: true``, the very thing that makes it "mutual".
+    """
+    merged: dict[str, Any] = dict(config_kwargs or {})
+    for layer in overrides:
+        merged.update(layer or {})
+    return merged
+
+
+def read_config(path: str | os.PathLike, env_id: str) -> dict[str, Any]:
+    """The hyperparameters of ``env_id`` (else ``default``) in a zoo config, as training uses them.
+
+    ``path`` is what rl-zoo3's ``--conf-file`` takes: a YAML file, a ``.py`` file defining
+    ``hyperparams`` (run, as rl-zoo3 runs it) or a module name with ``hyperparams``. A YAML section
+    with ``base: <file>`` (relative to its own folder) is that file's section with this one's keys
+    over it; ``env_kwargs`` merge key by key (:func:`merge_env_kwargs`), every other key replaces.
+
+    :raises CLIError: naming the file, for a missing or malformed config, a missing section, a
+        section or ``env_kwargs`` that is not a mapping, or a missing or circular ``base``.
+    """
+    return _read_section(str(path), env_id, ())
+
+
+def _read_section(config: str, env_id: str, chain: tuple[Path, ...]) -> dict[str, Any]:
+    content = _read_hyperparams_dict(config)
+    if not isinstance(content, dict):
+        raise CLIError(f"--conf-file {config}: expected a mapping of env ids to hyperparameters")
+    section = content.get(env_id, content.get("default"))
+    if section is None:
+        raise CLIError(
+            f"--conf-file {config}: no section {env_id!r} (or 'default'); it has {sorted(content)}"
+        )
+    if not isinstance(section, dict):
+        raise CLIError(
+            f"--conf-file {config}: section {env_id!r} is a {type(section).__name__}, expected a mapping"
+        )
+    section = dict(section)
+    env_kwargs = section.get("env_kwargs", {})
+    if env_kwargs is not None and not isinstance(env_kwargs, dict):
+        raise CLIError(f"--conf-file {config}: env_kwargs is {env_kwargs!r}, expected a mapping")
+    if BASE_KEY not in section:
+        return section
+    base = Path(config).parent / str(section.pop(BASE_KEY))
+    here = Path(config).resolve()
+    if base.resolve() in (*chain, here):
+        raise CLIError(f"--conf-file {config}: base {base} is circular")
+    if not base.is_file():
+        raise CLIError(f"--conf-file {config}: base {base}: no such file")
+    resolved = _read_section(str(base), env_id, (*chain, here))
+    if "env_kwargs" in section:
+        section["env_kwargs"] = merge_env_kwargs(resolved.get("env_kwargs"), section["env_kwargs"])
+    return {**resolved, **section}
+
+
+def _read_hyperparams_dict(config: str) -> Any:
+    """The whole config as rl-zoo3's ``read_hyperparameters`` loads it (every env's section)."""
+    if config.endswith((".yml", ".yaml")):
+        path = Path(config)
+        if not path.is_file():
+            raise CLIError(f"--conf-file {config}: no such file")
+        try:
+            return yaml.safe_load(path.read_text())
+        except (yaml.YAMLError, UnicodeDecodeError, OSError) as e:
+            raise CLIError(f"--conf-file {config}: not valid YAML{yaml_error_text(e)}") from None
+    try:
+        if config.endswith(".py"):
+            if not Path(config).is_file():
+                raise CLIError(f"--conf-file {config}: no such file")
+            namespace: dict[str, Any] = {}
+            exec(Path(config).read_text(), namespace)  # rl-zoo3 runs it too: the user's own config
+            return namespace["hyperparams"]
+        return importlib.import_module(config).hyperparams
+    except CLIError:
+        raise
+    except Exception as e:
+        raise CLIError(f"--conf-file {config}: cannot read hyperparams: {type(e).__name__}: {e}") from None
 
 
 def register() -> None:
@@ -164,6 +265,22 @@ def register() -> None:
 
 
 # ---------------------------------------------------------------------- experiment manager
+@dataclass(frozen=True)
+class Overrides:
+    """A run's dict-valued command-line settings, handed to :class:`ExperimentManager` as dicts.
+
+    :param env_kwargs: ``--env-kwargs``, merged over the config's (:func:`merge_env_kwargs`).
+    :param eval_env_kwargs: ``--eval-env-kwargs`` (empty: the eval env is the training env).
+    :param hyperparams: ``-params``, replacing the config's values.
+    :param unsafe_load: load ``--trained-agent`` with SB3's unpickling ``load``.
+    """
+
+    env_kwargs: Mapping[str, Any] = field(default_factory=dict)
+    eval_env_kwargs: Mapping[str, Any] = field(default_factory=dict)
+    hyperparams: Mapping[str, Any] = field(default_factory=dict)
+    unsafe_load: bool = False
+
+
 class ExperimentManager(rl_zoo3.exp_manager.ExperimentManager):
     """rl-zoo3's ``ExperimentManager`` with the fixes this project needs; everything else unchanged.
 
@@ -181,32 +298,55 @@ class ExperimentManager(rl_zoo3.exp_manager.ExperimentManager):
        its counters (:class:`ContinueCounters`) and trains up to ``n_timesteps``, the total budget.
     5. Resume load: the ``-i`` zip is read with the safe loader (nothing unpickled; the replay
        buffer, the run's own, is still SB3's pickle) unless ``unsafe_load`` is set.
-
-    6. ``--env-kwargs`` override the YAML's ``env_kwargs`` key by key instead of replacing them.
+    6. Config: read by :func:`read_config` (a YAML's ``base`` resolved), and the env is
+       :func:`merge_env_kwargs` of its ``env_kwargs`` and ``--env-kwargs`` (rl-zoo3 replaces them).
+    7. Dicts: ``overrides`` (from :func:`sb3_sdqn.train.run`) are the run's ``--env-kwargs``,
+       ``--eval-env-kwargs`` and ``-params`` as dicts, so they never pass through rl-zoo3's
+       ``key:<python expression>`` strings; ``args.yml`` still records them.
 
     ``training_started`` tells the CLI whether a failure happened during set-up (its output is
     then removed) or during training (checkpoints are kept).
     """
 
-    unsafe_load: ClassVar[bool] = False
+    unsafe_load: bool = False
     training_started: ClassVar[bool] = False
+
+    def __init__(self, *args: Any, overrides: Overrides | None = None, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        if overrides is None:
+            return
+        self.unsafe_load = overrides.unsafe_load
+        self.custom_hyperparams = dict(overrides.hyperparams) or None
+        self.env_kwargs = dict(overrides.env_kwargs)
+        self._eval_env_kwargs_args = dict(overrides.eval_env_kwargs) or None
+        self.eval_env_kwargs = self._eval_env_kwargs_args or self.env_kwargs
+        namespace = self.args  # what rl-zoo3 writes to args.yml: as if given on its command line
+        namespace.hyperparams, namespace.env_kwargs = self.custom_hyperparams, dict(self.env_kwargs) or None
+        namespace.eval_env_kwargs = self._eval_env_kwargs_args
 
     def learn(self, model: BaseAlgorithm) -> None:
         type(self).training_started = True
         super().learn(model)
 
     def read_hyperparameters(self) -> tuple[dict[str, Any], dict[str, Any]]:
-        """Fix 6: ``--env-kwargs`` override the YAML's ``env_kwargs`` key by key.
+        """Fix 6: rl-zoo3's ``read_hyperparameters`` (2.9), reading with :func:`read_config`.
 
-        rl-zoo3 replaces the whole dict, so ``ALGO=mutual ARGS='--env-kwargs n_users:4'`` would
-        silently drop ``equal_clusters: true``, the very thing that makes it "mutual".
+        Rewritten rather than extended: rl-zoo3's reads the file itself (it knows no ``base``) and
+        replaces the YAML's ``env_kwargs`` with ``--env-kwargs``. Like rl-zoo3's, the config's
+        section is updated by an Optuna trial's and ``-params``' values; ``saved`` is sorted.
         """
-        cli_kwargs, self.env_kwargs = dict(self.env_kwargs), {}
-        hyperparams, saved = super().read_hyperparameters()
-        merged = {**(hyperparams.get("env_kwargs") or {}), **cli_kwargs}
-        self.env_kwargs = merged
-        if merged:
-            hyperparams["env_kwargs"] = saved["env_kwargs"] = merged
+        print(f"Loading hyperparameters from: {self.config}")
+        hyperparams = read_config(self.config, self.env_name.gym_id)
+        if self.storage and self.study_name and self.trial_id:
+            print("Loading from Optuna study...")
+            hyperparams.update(self.load_trial(self.storage, self.study_name, self.trial_id))
+        hyperparams.update(self.custom_hyperparams or {})
+        self.env_kwargs = merge_env_kwargs(hyperparams.get("env_kwargs"), self.env_kwargs)
+        if self.env_kwargs or "env_kwargs" in hyperparams:  # config.yml then records the env
+            hyperparams["env_kwargs"] = self.env_kwargs
+        saved = OrderedDict((key, hyperparams[key]) for key in sorted(hyperparams))
+        print("Default hyperparameters for environment (ones being tuned will be overridden):")
+        pprint(saved)
         return hyperparams, saved
 
     def _preprocess_hyperparams(self, hyperparams: dict[str, Any]) -> tuple[Any, ...]:

@@ -14,7 +14,7 @@ import pytest
 
 import sb3_sdqn
 from sb3_sdqn import zoo
-from sb3_sdqn.train import with_default_config
+from sb3_sdqn.train import default_conf_file, parse_cli
 
 ROOT = Path(__file__).resolve().parents[1]
 PYPROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text())
@@ -28,18 +28,24 @@ def test_config_path_is_the_checkouts_zoo_configs():
 
 
 @pytest.mark.parametrize(
-    ("argv", "added"),
+    ("argv", "conf_file"),
     [
-        (["--algo", "sdqn", "--env", "UAVNoma-v0"], ["--conf-file", str(zoo.config_path("sdqn"))]),
-        (["--algo", "maskppo"], ["--conf-file", str(zoo.config_path("maskppo"))]),
-        (["--algo", "sdqn", "--conf-file", "mine.yml"], []),  # an explicit file wins
-        (["--algo", "sdqn", "-conf", "mine.yml"], []),
-        (["--algo", "sb3dqn"], []),  # no YAML of ours: rl-zoo3's default
-        (["--algo", "ppo"], []),
+        (["--algo", "sdqn", "--env", "UAVNoma-v0"], str(zoo.config_path("sdqn"))),
+        (["--algo", "mutual"], str(zoo.config_path("mutual"))),
+        (["--algo", "maskppo"], str(zoo.config_path("maskppo"))),
+        (["--algo", "sdqn", "--conf-file", "mine.yml"], "mine.yml"),  # an explicit file wins
+        (["--algo", "sdqn", "-conf", "mine.yml"], "mine.yml"),
+        (["--algo", "sb3dqn"], None),  # no YAML of ours: rl-zoo3's default
+        (["--algo", "ppo"], None),
     ],
 )
-def test_default_conf_file(argv: list[str], added: list[str]):
-    assert with_default_config(argv) == [*argv, *added]
+def test_default_conf_file(argv: list[str], conf_file: str | None):
+    """The --conf-file rl-zoo3 is given: the explicit one, else ours for the ALGO, else none (its own)."""
+    config = parse_cli(argv)
+    given = config.conf_file or default_conf_file(config.algo)
+    assert given == conf_file
+    zoo_argv = config.zoo_argv(given)
+    assert (zoo_argv[zoo_argv.index("--conf-file") + 1] if "--conf-file" in zoo_argv else None) == conf_file
 
 
 def test_version_has_one_source():

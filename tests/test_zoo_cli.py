@@ -204,9 +204,9 @@ def test_zoo_configs_are_the_design_experiments():
     """One YAML per learning experiment of MODEL.md §10; each names UAVNoma-v0 and its env_kwargs."""
     assert sorted(EXPECTED_ENV_KWARGS) == ALGOS
     for algo in ALGOS:
-        config = yaml.safe_load((ROOT / "zoo_configs" / f"{algo}.yml").read_text())
-        assert list(config) == [ENV_ID]
-        env_kwargs = config[ENV_ID]["env_kwargs"]
+        path = ROOT / "zoo_configs" / f"{algo}.yml"
+        assert list(yaml.safe_load(path.read_text())) == [ENV_ID]
+        env_kwargs = zoo.read_config(path, ENV_ID)["env_kwargs"]  # a base resolved
         assert env_kwargs == EXPECTED_ENV_KWARGS[algo]
         ScenarioConfig.from_mapping(env_kwargs)  # raises on a misspelt key
 
@@ -227,10 +227,11 @@ def test_dqn_family_configs_differ_only_by_env_kwargs():
     """A variant is a config field (MODEL.md §1): everything but env_kwargs equals sdqn.yml.
 
     SDQN+ (beyond the paper) is the exception: its own hyperparameters are the point of it.
+    (tests/test_run_config.py checks that each file names sdqn.yml as its base and the exact values.)
     """
 
     def without_env_kwargs(algo: str) -> dict:
-        hp = yaml.safe_load((ROOT / "zoo_configs" / f"{algo}.yml").read_text())[ENV_ID]
+        hp = zoo.read_config(ROOT / "zoo_configs" / f"{algo}.yml", ENV_ID)
         return {k: v for k, v in hp.items() if k != "env_kwargs"}
 
     reference = without_env_kwargs("sdqn")

@@ -1,6 +1,7 @@
 # SDQN: one shared, action-masked DQN for all UAVs (the paper's proposal).
 # Hyperparameters: the paper's (MODEL.md §10). Every counter counts UAV turns (env steps).
-# The DQN-family files differ ONLY by env_kwargs (tests/test_zoo_cli.py checks it).
+# The other DQN-family files (dqn, mutual, sdqn2d, ...) name this file as their base and change
+# only env_kwargs, so the paper's hyperparameters are written here alone.
 UAVNoma-v0:
   n_timesteps: 162000  # 300 episodes × 180 s × 3 UAVs
   policy: MaskedDQNPolicy  # reads "obs" only; greedy and random actions restricted to the mask
