@@ -335,9 +335,12 @@ def main() -> None:
     if args.q_run.is_dir():
         from experiments.campaign import SPEC, zoo_env_kwargs
         from experiments.evaluation import load_model
+        from sb3_sdqn.zoo import merge_env_kwargs
 
         spec = json.loads((args.q_run / SPEC).read_text())
-        env_kwargs = {**zoo_env_kwargs(spec["algo"]), **spec["budget"]["env_kwargs"], **spec["env_kwargs"]}
+        env_kwargs = merge_env_kwargs(
+            zoo_env_kwargs(spec["algo"]), spec["budget"]["env_kwargs"], spec["env_kwargs"]
+        )
         (final,) = args.q_run.glob("logs/*/*/UAVNoma-v0.zip")
         ranks = q_ranking(load_model(final, spec["algo"]), env_kwargs)
         print(f"{args.q_run}: median Spearman ρ(Q, reward) {np.median([r['spearman'] for r in ranks]):.2f}")

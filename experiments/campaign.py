@@ -52,8 +52,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 ROOT = Path(__file__).resolve().parents[1]
 ENV_ID = "UAVNoma-v0"
 LOCK, DONE, FAILED, SPEC, META = "LOCK", "DONE", "FAILED", "spec.json", "meta.json"
@@ -513,22 +511,22 @@ def select_runs(
 
 
 def zoo_env_kwargs(algo: str) -> dict[str, Any]:
-    """The ``env_kwargs`` of ``zoo_configs/<algo>.yml``."""
-    from sb3_sdqn.zoo import config_path
+    """The ``env_kwargs`` of ``zoo_configs/<algo>.yml`` (its ``base`` resolved, as training reads it)."""
+    from sb3_sdqn.zoo import config_path, read_config
 
-    with open(config_path(algo)) as file:
-        config = yaml.safe_load(file)
-    return dict(config[ENV_ID].get("env_kwargs") or {})
+    return dict(read_config(config_path(algo), ENV_ID).get("env_kwargs") or {})
 
 
 def run_env_kwargs(spec: RunSpec, budget: Budget) -> dict[str, Any]:
     """The env of a run: YAML ``env_kwargs`` < budget < the variant's overrides.
 
-    Why merged here: rl-zoo3's ``--env-kwargs`` *replaces* the YAML's ``env_kwargs`` (it does not merge),
-    so passing only the overrides would silently drop e.g. ``mutual``'s ``equal_clusters: true``.
+    Merged by ``sb3_sdqn.zoo.merge_env_kwargs``, the function training itself merges with, so this is
+    the env the run trains on (``_check_trained_env`` compares them after training).
     """
+    from sb3_sdqn.zoo import merge_env_kwargs
+
     base = zoo_env_kwargs(spec.algo) if spec.kind == "train" else {}
-    return {**base, **budget.env_kwargs, **spec.env_kwargs}
+    return merge_env_kwargs(base, budget.env_kwargs, spec.env_kwargs)
 
 
 def turns_per_episode(env_kwargs: Mapping[str, Any]) -> int:
@@ -539,31 +537,36 @@ def turns_per_episode(env_kwargs: Mapping[str, Any]) -> int:
     return cfg.n_steps * cfg.n_uavs
 
 
-def _store_dict(values: Mapping[str, Any]) -> list[str]:
-    """rl-zoo3's ``key:<python expression>`` syntax."""
-    return [f"{key}:{value!r}" for key, value in values.items()]
+def train_kwargs(run: Run, budget: Budget, log_folder: Path) -> dict[str, Any]:
+    """The keyword arguments of ``sb3_sdqn.train.run`` for ``run`` (stored in ``spec.json`` as ``train``).
+
+    Dicts, not ``key:repr`` strings: the worker passes them to ``run`` as they are. The env overrides are
+    the budget's and the variant's; ``run`` merges them over the YAML's ``env_kwargs`` key by key.
+    """
+    from sb3_sdqn.zoo import merge_env_kwargs
+
+    spec = run.spec
+    turns = turns_per_episode(run_env_kwargs(spec, budget))
+    return {
+        "algo": spec.algo, "env_id": ENV_ID, "gym_packages": ["envs"],
+        "conf_file": str(Path("zoo_configs") / f"{spec.algo}.yml"),
+        "log_folder": str(log_folder), "seed": run.seed,
+        "n_timesteps": budget.episodes * turns,
+        "extra_args": [
+            "--eval-freq", "-1",  # evaluation follows, on the fixed evaluation seeds (MODEL.md §12)
+            "--save-freq", str(budget.eval_every * turns),
+            "--device", "cpu", "--num-threads", "1",
+        ],
+        "env_kwargs": merge_env_kwargs(budget.env_kwargs, spec.env_kwargs),
+        "hyperparams": {**budget.params.get(spec.algo, {}), **spec.params},
+    }  # fmt: skip
 
 
 def train_argv(run: Run, budget: Budget, log_folder: Path) -> list[str]:
-    """The arguments of ``python -m sb3_sdqn.train`` for ``run`` (also stored in ``spec.json``)."""
-    spec = run.spec
-    env_kwargs = run_env_kwargs(spec, budget)
-    turns = turns_per_episode(env_kwargs)
-    params = {**budget.params.get(spec.algo, {}), **spec.params}
-    argv = [
-        "--algo", spec.algo, "--env", ENV_ID, "--gym-packages", "envs",
-        "--conf-file", str(Path("zoo_configs") / f"{spec.algo}.yml"),
-        "-f", str(log_folder), "--seed", str(run.seed),
-        "--n-timesteps", str(budget.episodes * turns),
-        "--eval-freq", "-1",  # evaluation follows, on the fixed evaluation seeds (MODEL.md §12)
-        "--save-freq", str(budget.eval_every * turns),
-        "--device", "cpu", "--num-threads", "1",
-    ]  # fmt: skip
-    if env_kwargs:
-        argv += ["--env-kwargs", *_store_dict(env_kwargs)]
-    if params:
-        argv += ["-params", *_store_dict(params)]
-    return argv
+    """The ``python -m sb3_sdqn.train`` arguments equivalent to :func:`train_kwargs` (in ``spec.json``)."""
+    from sb3_sdqn.train import RunConfig
+
+    return RunConfig(**train_kwargs(run, budget, log_folder)).argv()
 
 
 def make_spec_json(run: Run, budget: Budget, results: Path) -> dict[str, Any]:
@@ -585,7 +588,8 @@ def make_spec_json(run: Run, budget: Budget, results: Path) -> dict[str, Any]:
         "turns_per_episode": turns_per_episode(env_kwargs),
     }
     if spec.kind == "train":
-        data["train_argv"] = train_argv(run, budget, folder / "logs")
+        data["train"] = train_kwargs(run, budget, folder / "logs")  # what the worker runs
+        data["train_argv"] = train_argv(run, budget, folder / "logs")  # the same, as a command line
         data["train_command"] = train_command(data["train_argv"])
     return data
 
@@ -861,14 +865,14 @@ def worker(folder: Path) -> None:
 
         torch.set_num_threads(1)  # the paper's network is tiny: one thread is fastest (and -j shares cores)
         shutil.rmtree(folder / "logs", ignore_errors=True)  # an interrupted run restarts from scratch
-        from sb3_sdqn.train import main as train_main
+        from sb3_sdqn.train import run as train_run
 
-        print("python -m sb3_sdqn.train", " ".join(spec["train_argv"]), flush=True)
+        print(spec["train_command"], flush=True)
         cwd = os.getcwd()
         os.chdir(ROOT)  # the conf-file path is relative to the repository, as in `make train`
         t0 = time.time()  # training only: imports are paid once per worker process
         try:
-            train_main(spec["train_argv"])
+            train_run(**spec["train"])
         finally:
             os.chdir(cwd)
         meta["train_wall_s"] = time.time() - t0

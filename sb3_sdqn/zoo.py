@@ -175,7 +175,7 @@ def merge_env_kwargs(
 
     The one place env settings are merged. Order: the config (YAML) < the command line's
     ``--env-kwargs`` < a campaign budget < a campaign variant. Why key by key: rl-zoo3 *replaces* the
-    YAML's ``env_kwargs`` with ``--env-kwargs``, so ``ALGO=mutual ARGS='--env-kwargs n_users:4'`` would
+    YAML's ``env_kwargs`` with ``--env-kwargs``, so ``ALGO=mutual ARGS='--env-kwargs n_users:9'`` would
     silently lose ``equal_clusters: true``, the very thing that makes it "mutual".
     """
     merged: dict[str, Any] = dict(config_kwargs or {})

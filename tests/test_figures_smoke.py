@@ -257,14 +257,22 @@ def test_stale_and_foreign_locks(tmp_path: Path) -> None:
     assert claim(folder, force=True)  # ...unless forced
 
 
-def test_train_argv_keeps_the_yaml_env_kwargs() -> None:
-    """rl-zoo3's --env-kwargs replaces the YAML's: the runner merges them (mutual keeps equal_clusters)."""
+def test_train_kwargs_are_dicts_and_keep_the_yaml_env_kwargs(tmp_path: Path) -> None:
+    """The worker calls sb3_sdqn.train.run with dicts; the env is the YAML's plus the overrides, merged
+    key by key by the function training uses (mutual keeps equal_clusters)."""
+    from sb3_sdqn.train import RunConfig, parse_cli
+
     run = Run(campaign.SPECS["F3/mutual"], seed=3)
-    argv = campaign.train_argv(run, SMOKE, Path("logs"))
-    at = argv.index("--env-kwargs")
-    assert argv[at + 1 : at + 3] == ["equal_clusters:True", "duration_s:10.0"]
-    assert argv[argv.index("--seed") + 1] == "3" and argv[argv.index("--eval-freq") + 1] == "-1"
-    assert argv[argv.index("--n-timesteps") + 1] == "60"  # 2 episodes × 10 steps × 3 UAVs
+    kwargs = campaign.train_kwargs(run, SMOKE, Path("logs"))
+    assert kwargs["env_kwargs"] == {"duration_s": 10.0} and kwargs["hyperparams"]["learning_starts"] == 20
+    assert kwargs["seed"] == 3 and kwargs["n_timesteps"] == 60  # 2 episodes × 10 steps × 3 UAVs
+    assert kwargs["extra_args"][:2] == ["--eval-freq", "-1"]
+    assert campaign.run_env_kwargs(run.spec, SMOKE) == {"equal_clusters": True, "duration_s": 10.0}
+    spec = campaign.make_spec_json(run, SMOKE, tmp_path)
+    assert json.loads(json.dumps(spec))["train"] == spec["train"]  # spec.json holds them as they are
+    assert parse_cli(spec["train_argv"]) == parse_cli(RunConfig(**spec["train"]).argv())
+    assert spec["train_command"].startswith("python -m sb3_sdqn.train --algo mutual --env UAVNoma-v0")
+    assert "--env-kwargs duration_s:10.0 -params learning_starts:20 batch_size:16" in spec["train_command"]
     paper = campaign.train_argv(Run(campaign.SPECS["F1/sdqn_lr0.01"], 0), campaign.PAPER, Path("logs"))
     assert paper[paper.index("--n-timesteps") + 1] == "162000"  # 300 × 180 × 3
     assert paper[paper.index("--save-freq") + 1] == "5400"  # every 10 episodes
