@@ -333,8 +333,12 @@ def main() -> None:
     print(f"median move signal / fading noise: {np.median([r['ratio'] for r in snr]):.3f} ({len(snr)} turns)")
     _write_rows(snr, args.docs / "figures" / "reward_snr.csv")
     if args.q_run.is_dir():
+        from sb3_sdqn.zoo import merge_env_kwargs
+
         spec = read_spec(args.q_run)
-        env_kwargs = {**zoo_env_kwargs(spec["algo"]), **spec["budget"]["env_kwargs"], **spec["env_kwargs"]}
+        env_kwargs = merge_env_kwargs(
+            zoo_env_kwargs(spec["algo"]), spec["budget"]["env_kwargs"], spec["env_kwargs"]
+        )
         (final,) = args.q_run.glob("logs/*/*/UAVNoma-v0.zip")
         ranks = q_ranking(load_model(final, spec["algo"]), env_kwargs)
         print(f"{args.q_run}: median Spearman ρ(Q, reward) {np.median([r['spearman'] for r in ranks]):.2f}")

@@ -262,14 +262,14 @@ def worker(folder: Path) -> None:
 
         torch.set_num_threads(1)  # the paper's network is tiny: one thread is fastest (and -j shares cores)
         shutil.rmtree(folder / "logs", ignore_errors=True)  # an interrupted run restarts from scratch
-        from sb3_sdqn.train import main as train_main
+        from sb3_sdqn.train import run as train_run
 
-        print("python -m sb3_sdqn.train", " ".join(spec["train_argv"]), flush=True)
+        print(spec["train_command"], flush=True)
         cwd = os.getcwd()
         os.chdir(ROOT)  # the conf-file path is relative to the repository, as in `make train`
         t0 = time.time()  # training only: imports are paid once per worker process
         try:
-            train_main(spec["train_argv"])
+            train_run(**spec["train"])
         finally:
             os.chdir(cwd)
         meta["train_wall_s"] = time.time() - t0
