@@ -68,6 +68,50 @@ class ObsKeysExtractor(BaseFeaturesExtractor):
         return th.cat([observations[k].flatten(1) for k in self.keys], dim=1)
 
 
+class SetObsExtractor(BaseFeaturesExtractor):
+    """The chosen flat keys plus a sum-pooled encoding of a set-valued key (Deep Sets, Zaheer et al. 2017).
+
+    Why: when a key holds items in an order that carries no meaning from one step to the next (e.g. the
+    users of a cluster, sorted by this second's fading), an MLP over the flat vector must learn the same
+    function once per slot; a shared per-item encoder φ, summed over the items, learns it once and is
+    invariant to the order. The flat keys still go in as they are (the order may matter there).
+
+    :param observation_space: a ``spaces.Dict`` holding ``keys`` and ``set_key``.
+    :param keys: flat keys, as :class:`ObsKeysExtractor`.
+    :param set_key: a Box key of shape ``(n_items, n_features)``; the last feature of a row is 1 for a
+        real item and 0 for a padding row (padding rows add nothing to the sum).
+    :param set_arch: hidden widths of φ; the last is the width of the pooled encoding.
+    """
+
+    def __init__(
+        self,
+        observation_space: spaces.Dict,
+        keys: Sequence[str] = ("obs",),
+        set_key: str = "users",
+        set_arch: Sequence[int] = (64, 64),
+    ) -> None:
+        flat = ObsKeysExtractor(observation_space, keys)
+        item_space = observation_space.spaces.get(set_key)
+        if not isinstance(item_space, spaces.Box) or len(item_space.shape) != 2 or not set_arch:
+            raise ValueError(
+                f"set_key={set_key!r}, set_arch={list(set_arch)}: set_key must name a 2-D Box key of "
+                f"{list(observation_space.spaces)} (items × features) and set_arch be non-empty"
+            )
+        super().__init__(observation_space, flat.features_dim + int(set_arch[-1]))
+        self.flat, self.set_key = flat, set_key
+        layers: list[nn.Module] = []
+        width = item_space.shape[1]
+        for hidden in set_arch:
+            layers += [nn.Linear(width, int(hidden)), nn.ReLU()]
+            width = int(hidden)
+        self.phi = nn.Sequential(*layers)
+
+    def forward(self, observations: dict[str, th.Tensor]) -> th.Tensor:
+        items = observations[self.set_key]  # [batch, n_items, n_features]
+        pooled = (self.phi(items) * items[..., -1:]).sum(dim=1)  # padding rows weigh 0
+        return th.cat([self.flat(observations), pooled], dim=1)
+
+
 class MaskedQNetwork(QNetwork):
     """``QNetwork`` whose greedy action is restricted to the valid actions.
 
@@ -116,6 +160,9 @@ class MaskedDQNPolicy(DQNPolicy):
         (first-major), e.g. UAVNoma-v0's ``[[7, 1], [7, 3], [7, 9], [7, 9], [7, 9]]`` (moves × gears).
     :param dueling: value per block plus centred advantages (:class:`sb3_sdqn.heads.BlockQHead`).
     :param branching: a first-action head shared by all blocks plus a second-action head per block.
+    :param set_key: a set-valued observation key to encode with :class:`SetObsExtractor` (``"obs"`` still
+        read flat); ``None``: the given ``features_extractor_class``. A name, so a YAML can choose it.
+    :param set_arch: hidden widths of the set encoder (with ``set_key``).
     """
 
     q_net: MaskedQNetwork
@@ -136,8 +183,14 @@ class MaskedDQNPolicy(DQNPolicy):
         action_blocks: Sequence[Sequence[int]] | None = None,
         dueling: bool = False,
         branching: bool = False,
+        set_key: str | None = None,
+        set_arch: Sequence[int] = (64, 64),
     ) -> None:
         self.head_kwargs = {"action_blocks": action_blocks, "dueling": dueling, "branching": branching}
+        self.set_kwargs = {"set_key": set_key, "set_arch": list(set_arch)}
+        if set_key is not None:  # why here: a YAML names a key, not a class
+            features_extractor_class = SetObsExtractor
+            features_extractor_kwargs = {**self.set_kwargs, **(features_extractor_kwargs or {})}
         super().__init__(
             observation_space,
             action_space,
@@ -158,7 +211,7 @@ class MaskedDQNPolicy(DQNPolicy):
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
         """Why: the head options must travel with a policy saved on its own (``policy.save``)."""
-        return {**super()._get_constructor_parameters(), **self.head_kwargs}
+        return {**super()._get_constructor_parameters(), **self.head_kwargs, **self.set_kwargs}
 
     def _predict(
         self, obs: PyTorchObs, deterministic: bool = True, action_masks: th.Tensor | None = None
@@ -189,4 +242,6 @@ class MaskedDQNPolicy(DQNPolicy):
         return (actions if vectorized_env else actions.squeeze(axis=0)), state
 
 
-register_safe(kwarg_classes=(ObsKeysExtractor,))  # a policy_kwargs class the safe loader accepts
+register_safe(
+    kwarg_classes=(ObsKeysExtractor, SetObsExtractor)
+)  # a policy_kwargs class the safe loader accepts

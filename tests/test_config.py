@@ -59,6 +59,7 @@ BAD_CONFIGS = [
     ({"n_uavs": 2.5}, "n_uavs"),
     ({"carrier_frequency_hz": float("nan")}, "carrier_frequency_hz"),
     ({"fixed_altitude_m": 200.0}, "fixed_altitude_m"),
+    ({"observe_user_set": True}, "user_offset_scale_m"),  # the rows need a unit
 ]
 
 

@@ -31,6 +31,7 @@ VARIANTS = {
         "observe_time_to_go": True,
         "observe_user_offsets": True,
     },
+    "user_set": {"observe_user_set": True, "user_offset_scale_m": 50.0},
 }
 
 

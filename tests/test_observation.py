@@ -3,7 +3,13 @@
 import numpy as np
 import pytest
 
-from envs.uav_noma.observation import abstract_state, serving_snr_db, user_offsets
+from envs.uav_noma.observation import (
+    USER_ROW_FEATURES,
+    abstract_state,
+    own_user_rows,
+    serving_snr_db,
+    user_offsets,
+)
 
 LOWER = np.array([0.0, 0.0, 20.0])
 UPPER = np.array([1000.0, 1000.0, 150.0])
@@ -37,6 +43,17 @@ def test_user_offsets_in_csi_order_padded_to_capacity():
     # own users 0 and 1, weakest CSI first: user 1 (0, −400) → (0.5, 0.3); user 0 (+400, 0) → (0.7, 0.5)
     np.testing.assert_allclose(s, [0.5, 0.3, 0.7, 0.5, 0.5, 0.5], rtol=1e-6)
     assert s.dtype == np.float32
+
+
+def test_own_user_rows_hold_3d_offsets_csi_and_validity_in_csi_order():
+    uav = np.array([[100.0, 200.0, 20.0], [500.0, 500.0, 150.0]])
+    users = np.array([[900.0, 500.0], [500.0, 100.0], [0.0, 0.0]])
+    csi = np.array([0.8, 0.3, 0.5])
+    serving = np.array([1, 1, 0])
+    rows = own_user_rows(1, uav, users, csi, serving, capacity=3, scale_m=50.0)
+    assert USER_ROW_FEATURES == ("dx", "dy", "dz", "csi", "valid") and rows.dtype == np.float32
+    # weakest first: user 1 (0, −400) m → (0, −8); user 0 (+400, 0) → (8, 0); dz = −150/50 = −3
+    np.testing.assert_allclose(rows, [[0, -8, -3, 0.3, 1], [8, 0, -3, 0.8, 1], [0, 0, 0, 0, 0]], rtol=1e-6)
 
 
 def test_csi_is_clipped_and_flat_axis_scales_to_zero():

@@ -15,6 +15,7 @@ from toy_envs import MASKS, N_ACTIONS, make_toy_env
 
 from sb3_sdqn import MaskedSharedDQN, PerAgentReplayBuffer
 from sb3_sdqn.heads import BlockQHead, check_action_blocks
+from sb3_sdqn.policies import SetObsExtractor
 
 BLOCKS = [[2, 1], [2, 2]]  # block 0: actions 0, 1 (i = 0, 1); block 1: actions 2..5 (i, j) first-major
 
@@ -182,3 +183,72 @@ def test_probe_merges_overrides_into_the_sdqn_plus_config():
     assert env_kwargs["reward_shaping"] == "none" and env_kwargs["observe_user_offsets"] is True
     assert hp["policy_kwargs"]["net_arch"] == [8] and hp["policy_kwargs"]["branching"] is True
     assert hp["gamma"] == 0.5 and hp["bootstrap"] == "own_turn" and "n_timesteps" not in hp
+
+
+# ---------------------------------------------------------------------- set encoder
+def set_space(n_items: int = 3, n_features: int = 3):
+    from gymnasium import spaces
+
+    return spaces.Dict(
+        {
+            "obs": spaces.Box(0, 1, (2,), np.float32),
+            "users": spaces.Box(-5, 5, (n_items, n_features), np.float32),
+            "action_mask": spaces.MultiBinary(4),
+        }
+    )
+
+
+def test_set_encoder_sums_one_shared_encoding_per_real_row_after_the_flat_keys():
+    extractor = SetObsExtractor(set_space(), set_arch=[1])
+    set_bias(extractor.phi[0], [0.5])
+    with th.no_grad():
+        extractor.phi[0].weight.copy_(th.tensor([[1.0, 2.0, 0.0]]))  # φ(row) = relu(x + 2y + 0.5)
+    obs = {
+        "obs": th.tensor([[0.1, 0.2]]),
+        "users": th.tensor([[[1.0, 1.0, 1.0], [-3.0, 0.0, 1.0], [4.0, 4.0, 0.0]]]),  # last row: padding
+    }
+    # rows: relu(3.5) + relu(−2.5) = 3.5; the padding row (12.5) weighs 0
+    np.testing.assert_allclose(extractor(obs).detach().numpy(), [[0.1, 0.2, 3.5]], rtol=1e-6)
+    assert extractor.features_dim == 3
+
+
+def test_set_encoder_is_invariant_to_the_order_of_the_rows():
+    th.manual_seed(0)
+    extractor = SetObsExtractor(set_space(4, 5))
+    users = th.randn(8, 4, 5)
+    users[..., -1] = (th.rand(8, 4) > 0.3).float()
+    obs = {"obs": th.rand(8, 2), "users": users}
+    shuffled = {"obs": obs["obs"], "users": users[:, th.randperm(4)]}
+    with th.no_grad():
+        assert th.allclose(extractor(obs), extractor(shuffled), atol=1e-6)
+
+
+def test_set_encoder_rejects_a_key_that_is_not_a_2d_box():
+    with pytest.raises(ValueError, match="set_key='obs'"):
+        SetObsExtractor(set_space(), set_key="obs")
+
+
+def test_set_key_policy_trains_and_round_trips_through_a_safe_load(tmp_path):
+    """``policy_kwargs: {set_key: users}`` (YAML can say it) builds the set encoder; a safe load keeps it."""
+    import gymnasium as gym
+
+    import envs  # noqa: F401
+
+    env = gym.make(
+        "UAVNoma-v0", n_uavs=1, n_users=2, duration_s=5.0, observe_user_set=True, user_offset_scale_m=50.0
+    )
+    model = MaskedSharedDQN(
+        "MaskedDQNPolicy",
+        env,
+        policy_kwargs=dict(net_arch=[8], set_key="users", set_arch=[4]),
+        learning_starts=5,
+        buffer_size=100,
+        seed=0,
+    )
+    model.learn(30)
+    assert isinstance(model.q_net.features_extractor, SetObsExtractor) and model._n_updates > 0
+    model.save(tmp_path / "set.zip")
+    loaded = MaskedSharedDQN.load(tmp_path / "set.zip", safe=True)
+    obs, _ = env.reset(seed=1)
+    assert isinstance(loaded.q_net.features_extractor, SetObsExtractor)
+    assert loaded.predict(obs, deterministic=True)[0] == model.predict(obs, deterministic=True)[0]

@@ -154,6 +154,10 @@ class ScenarioConfig:
     """With ``observe_user_offsets``: ``None`` maps offsets of ±area to [0, 1] (a 50 m offset is a 0.025
     change); a length in m gives one unit per that length (e.g. 50: a usable input scale)."""
 
+    observe_user_set: bool = False
+    """Add a ``"users"`` key: the acting UAV's users as rows (dx, dy, dz, CSI, valid), shape (υ, 5),
+    offsets in units of ``user_offset_scale_m`` (required), for a set encoder (MODEL.md §7.3)."""
+
     # ------------------------------------------------------------------ validation
     def __post_init__(self) -> None:
         # Normalize tuples (YAML gives lists) so the dataclass stays hashable and frozen.
@@ -191,6 +195,8 @@ class ScenarioConfig:
             _fail("shaping_gamma", self.shaping_gamma, "a number in [0, 1]")
         if self.user_offset_scale_m is not None:
             _check_positive(self, "user_offset_scale_m")
+        if self.observe_user_set and self.user_offset_scale_m is None:
+            _fail("user_offset_scale_m", None, "a length in m when observe_user_set is on (the rows' unit)")
         _check_positive(self, "shaping_scale")
         _check_finite(self, "noise_psd_dbm_per_hz")
         _check_finite(self, "max_tx_power_dbm")

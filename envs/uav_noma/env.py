@@ -51,7 +51,7 @@ from envs.uav_noma.mobility import (
     user_start_points,
 )
 from envs.uav_noma.noma import acting_uav_rates_bps
-from envs.uav_noma.observation import csi_of_snr, snr_db_of_gain, state_of_csi, user_offsets
+from envs.uav_noma.observation import csi_of_snr, own_user_rows, snr_db_of_gain, state_of_csi, user_offsets
 from envs.uav_noma.reward import (
     LinkState,
     action_mean_potential,
@@ -180,6 +180,8 @@ class UAVNomaEnv(gym.Env):
         }
         if cfg.observe_agent_index:
             obs_spaces["agent"] = spaces.Discrete(cfg.n_uavs)
+        if cfg.observe_user_set:
+            obs_spaces["users"] = _user_rows_space(cfg, z_hi)
         self.observation_space = spaces.Dict(obs_spaces)
         self.action_space = spaces.Discrete(self.table.n_actions)
         self.sim = SimulatorView(self)
@@ -509,7 +511,25 @@ class UAVNomaEnv(gym.Env):
         obs = {"obs": state, "action_mask": self._exposed_mask().astype(np.int8)}
         if cfg.observe_agent_index:
             obs["agent"] = np.int64(u)
+        if cfg.observe_user_set:
+            obs["users"] = own_user_rows(
+                u,
+                self._uav_xyz,
+                self._user_xy,
+                self._csi,
+                self._serving,
+                cfg.capacity,
+                cfg.user_offset_scale_m,
+            )
         return obs
+
+
+def _user_rows_space(cfg: ScenarioConfig, z_hi: float) -> spaces.Box:
+    """Bounds of :func:`own_user_rows`: xy within ±area, dz within [−h_max, 0], CSI and valid in [0, 1]."""
+    reach, depth = cfg.area_size_m / cfg.user_offset_scale_m, z_hi / cfg.user_offset_scale_m
+    low = np.tile(np.array([-reach, -reach, -depth, 0.0, 0.0], np.float32), (cfg.capacity, 1))
+    high = np.tile(np.array([reach, reach, 0.0, 1.0, 1.0], np.float32), (cfg.capacity, 1))
+    return spaces.Box(low, high, dtype=np.float32)
 
 
 def _horizontal_moves() -> np.ndarray:

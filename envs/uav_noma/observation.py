@@ -75,6 +75,41 @@ def state_of_csi(
     return state
 
 
+USER_ROW_FEATURES = ("dx", "dy", "dz", "csi", "valid")
+"""Columns of :func:`own_user_rows`: the user's 3D offset from the UAV (in units of the offset scale), its
+CSI (as in the state), and 1 for a served user (0 for a padding row)."""
+
+
+def own_user_rows(
+    acting_uav: int,
+    uav_xyz_m: np.ndarray,
+    user_xy_m: np.ndarray,
+    csi: np.ndarray,
+    serving: np.ndarray,
+    capacity: int,
+    scale_m: float,
+) -> np.ndarray:
+    """The acting UAV's users as a set: one row per user, shape (υ, 5), columns :data:`USER_ROW_FEATURES`.
+
+    Beyond the paper (MODEL.md §7.3). Rows in the order of the CSI in the state (weakest first), padded
+    with zero rows. Why a set beside the flat state: the CSI order changes with every second's fading, so
+    a flat input shows the same geometry in ever different slots; a network that encodes each row with
+    shared weights and sums them (Zaheer et al. 2017, Deep Sets) sees it once, in any order. dz is the
+    user's height below the UAV (users are on the ground), so a row holds the whole 3D offset.
+
+    :param user_xy_m: user positions, shape (K, 2), m.
+    :param scale_m: one unit per ``scale_m`` metres (``user_offset_scale_m``).
+    """
+    own = np.flatnonzero(serving == acting_uav)
+    own = own[np.argsort(csi[own], kind="stable")]
+    rows = np.zeros((capacity, len(USER_ROW_FEATURES)), dtype=np.float32)
+    rows[: own.size, :2] = (user_xy_m[own] - uav_xyz_m[acting_uav, :2]) / scale_m
+    rows[: own.size, 2] = -uav_xyz_m[acting_uav, 2] / scale_m
+    rows[: own.size, 3] = csi[own]
+    rows[: own.size, 4] = 1.0
+    return rows
+
+
 def user_offsets(
     acting_uav: int,
     uav_xyz_m: np.ndarray,
