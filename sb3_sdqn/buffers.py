@@ -87,6 +87,7 @@ class _Pending:
     action: np.ndarray  # [1]
     reward: float  # Σ_{j<m} γ^j r_{k+j} so far
     discount: float  # γ^m, m = turns covered so far
+    potential: float = 0.0  # Φ_i(s_k) with potential_key, else 0
 
 
 class PerAgentReplayBuffer(DictReplayBuffer):
@@ -129,6 +130,12 @@ class PerAgentReplayBuffer(DictReplayBuffer):
     :param agent_key: observation key (``Discrete(n_agents)``) telling which agent acts.
     :param shared: one buffer (capacity ``buffer_size``) for every agent's transitions, for one shared
         network; ``False``: one buffer of capacity ``buffer_size`` per agent (independent learners).
+    :param potential_key: an ``info`` key holding Φ_i(s_k), a potential of the acting agent i's own turn
+        state; each own-turn transition then gets the potential-based shaping term γ^m·Φ_i(s_{k+m}) −
+        Φ_i(s_k) (Ng et al. 1999 on agent i's own turns; Φ = 0 at a termination). Why here and not in
+        the env's reward: every turn's reward enters every agent's sum, so a shaping term added there
+        would credit agent i with the other agents' potential changes too. With it, a truncated
+        episode drops every pending transition (the owner's next potential never came).
     Other arguments: as ``DictReplayBuffer``. With ``VecNormalize`` reward scaling, the (linear)
     scale and the clip apply to the sum R at sampling time.
     """
@@ -145,6 +152,7 @@ class PerAgentReplayBuffer(DictReplayBuffer):
         gamma: float = 0.99,
         agent_key: str = "agent",
         shared: bool = False,
+        potential_key: str | None = None,
     ) -> None:
         if optimize_memory_usage:
             raise ValueError("optimize_memory_usage=True: DictReplayBuffer does not support it; use False")
@@ -161,6 +169,7 @@ class PerAgentReplayBuffer(DictReplayBuffer):
             for _ in range(1 if shared else n_agents)
         ]
         self.shared = bool(shared)
+        self.potential_key = potential_key
         self._pending: list[dict[int, _Pending]] = [{} for _ in range(n_envs)]  # per env, by agent
         self.recent_agents: list[int] = []  # agents that acted since the last training round
         self.last_sampled_agent: int | None = None
@@ -204,14 +213,16 @@ class PerAgentReplayBuffer(DictReplayBuffer):
         for env, agent in enumerate(agents):
             row = slice(env, env + 1)
             view = {k: np.array(v[row]) for k, v in obs.items()}  # agent's view s_k, rows [1, ...]
+            potential = self._potential(infos[env])  # Φ_agent(s_k)
             pending = self._pending[env]
             own = pending.pop(agent, None)
             if own is not None:  # agent's previous turn: its next view is this one
+                own.reward += own.discount * potential - own.potential
                 self._complete(agent, own, view, done=False)
             for other in pending.values():  # the other agents collect this turn's reward
                 other.reward += other.discount * float(reward[env])
                 other.discount *= self.gamma
-            pending[agent] = _Pending(view, np.array(action[row]), float(reward[env]), self.gamma)
+            pending[agent] = _Pending(view, np.array(action[row]), float(reward[env]), self.gamma, potential)
             if done[env]:
                 self._end_episode(env, {k: np.array(v[row]) for k, v in next_obs.items()}, infos[env])
 
@@ -221,10 +232,22 @@ class PerAgentReplayBuffer(DictReplayBuffer):
         owner = int(np.asarray(terminal_obs[self.agent_key]).reshape(-1)[0])  # whose view it is
         for agent, pending in self._pending[env].items():
             if not truncated:
+                pending.reward -= pending.potential  # Φ = 0 at a termination
                 self._complete(agent, pending, terminal_obs, done=True)
-            elif agent == owner:
+            elif agent == owner and self.potential_key is None:
                 self._complete(agent, pending, terminal_obs, done=False)
         self._pending[env] = {}
+
+    def _potential(self, info: dict[str, Any]) -> float:
+        """Φ of the acting agent's turn state from ``info`` (0 without ``potential_key``)."""
+        if self.potential_key is None:
+            return 0.0
+        if self.potential_key not in info:
+            raise ValueError(
+                f"potential_key={self.potential_key!r}: not in the step's info (keys {sorted(info)}); "
+                "the env must report the acting agent's potential at every step"
+            )
+        return float(info[self.potential_key])
 
     def _complete(self, agent: int, pending: _Pending, next_obs: dict[str, np.ndarray], done: bool) -> None:
         self.buffers[0 if self.shared else agent].add_transition(

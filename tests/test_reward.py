@@ -83,3 +83,25 @@ def test_bad_shaping_fields_are_rejected():
         UAVNomaEnv(shaping_gamma=1.5)
     with pytest.raises(ValueError, match="shaping_scale=0"):
         UAVNomaEnv(shaping_scale=0)
+
+
+def test_agent_potential_is_the_acting_uavs_own_users_mean_rate_before_its_move():
+    """info["agent_potential"] = scale · reward_scale · Σ_{k∈C_u} R̄_k (kb/s) before u's move; r unchanged."""
+    kwargs = {"duration_s": 4.0, "n_uavs": 2, "n_users": 4}
+    plain, env = (
+        UAVNomaEnv(**kwargs),
+        UAVNomaEnv(**kwargs, agent_potential="own_mean_rate", shaping_scale=3.0),
+    )
+    obs, _ = plain.reset(seed=2)
+    env.reset(seed=2)
+    rng = np.random.default_rng(1)
+    for _ in range(8):
+        u, links = env.sim.acting_uav, env.sim.links(mean_channel=True)
+        own_rate_kbps = rates_bps(env.cfg, links)[links.serving == u].sum() / 1e3
+        action = int(rng.choice(np.flatnonzero(obs["action_mask"])))
+        obs, r, *_ = plain.step(action)
+        _, r_env, _, _, info = env.step(action)
+        assert info["agent_potential"] == pytest.approx(3.0 * 0.1 * own_rate_kbps, rel=1e-12)
+        assert r_env == r  # the reward is untouched: the learner adds the shaping
+    with pytest.raises(ValueError, match="agent_potential='own'"):
+        UAVNomaEnv(agent_potential="own")

@@ -252,3 +252,40 @@ def test_set_key_policy_trains_and_round_trips_through_a_safe_load(tmp_path):
     obs, _ = env.reset(seed=1)
     assert isinstance(loaded.q_net.features_extractor, SetObsExtractor)
     assert loaded.predict(obs, deterministic=True)[0] == model.predict(obs, deterministic=True)[0]
+
+
+# ---------------------------------------------------------------------- per-agent potential shaping
+def potential_buffer() -> PerAgentReplayBuffer:
+    from gymnasium import spaces
+
+    space = spaces.Dict({"obs": spaces.Box(0, 1, (1,), np.float32), "agent": spaces.Discrete(2)})
+    return PerAgentReplayBuffer(
+        16, space, spaces.Discrete(2), "cpu", gamma=0.5, shared=True, potential_key="agent_potential"
+    )
+
+
+def add_turn(buffer, agent, reward, potential, done=False):
+    obs = {"obs": np.zeros((1, 1), np.float32), "agent": np.array([agent])}
+    buffer.add(
+        obs, obs, np.array([0]), np.array([reward]), np.array([done]), [{"agent_potential": potential}]
+    )
+
+
+def test_agent_potential_shapes_each_own_turn_transition_with_its_own_potential():
+    """R = r_k + γ·r_{k+1} + γ²·Φ_i(s_{k+2}) − Φ_i(s_k): the other agent's potential never enters."""
+    buffer = potential_buffer()
+    add_turn(buffer, 0, reward=1.0, potential=10.0)  # turn 0: agent 0, Φ_0 = 10
+    add_turn(buffer, 1, reward=2.0, potential=100.0)  # turn 1: agent 1, Φ_1 = 100
+    add_turn(buffer, 0, reward=3.0, potential=14.0)  # turn 2: agent 0 again, Φ_0 = 14
+    add_turn(buffer, 1, reward=4.0, potential=90.0, done=True)  # turn 3: agent 1, the episode ends
+    rewards = buffer.buffers[0]._get_samples(np.arange(4)).rewards.flatten().tolist()
+    # agent 0, turn 0 → 2: 1 + ½·2 + ¼·14 − 10 = −4.5; agent 1, turn 1 → 3: 2 + ½·3 + ¼·90 − 100 = −74
+    # at the end (Φ = 0): agent 0 from turn 2: 3 + ½·4 − 14 = −9; agent 1 from turn 3: 4 − 90 = −86
+    assert rewards == [-4.5, -74.0, -9.0, -86.0]
+
+
+def test_agent_potential_missing_from_info_is_named():
+    buffer = potential_buffer()
+    obs = {"obs": np.zeros((1, 1), np.float32), "agent": np.array([0])}
+    with pytest.raises(ValueError, match="potential_key='agent_potential'"):
+        buffer.add(obs, obs, np.array([0]), np.array([1.0]), np.array([False]), [{}])

@@ -16,6 +16,7 @@ from typing import Any
 ACCESS_SCHEMES = ("noma", "oma")
 CHANNEL_MODELS = ("3gpp", "paper")
 REWARD_SHAPINGS = ("none", "action_mean", "mean_rate")
+AGENT_POTENTIALS = ("none", "own_mean_rate")
 PAPER_USER_START_RADIUS_M = 150.0
 """``user_start_radius_m`` of the paper's first interval (MODEL.md §3.3): three pairs 150 m from the CCC,
 as far out as the UAVs may start, so weighted K-means serves "2 users each" at t = 0 (U, K = 3, 6)."""
@@ -137,6 +138,11 @@ class ScenarioConfig:
     the acting UAV's valid actions, or Φ = ``shaping_scale`` × the mean-channel reward of the current
     geometry. ``info["throughput_mb"]`` stays the true throughput."""
     shaping_gamma: float = 0.99
+    agent_potential: str = "none"
+    """``"own_mean_rate"``: ``info["agent_potential"]`` = Φ_u of the acting UAV u's turn state, before
+    its move: ``shaping_scale`` × the mean-channel reward of u's own users (beyond the paper). The reward
+    is unchanged; a learner that links each UAV's own turns adds γ^m·Φ_u(s') − Φ_u(s) itself
+    (``sb3_sdqn.buffers.PerAgentReplayBuffer(potential_key=...)``, MODEL.md §14)."""
     shaping_scale: float = 1.0
     """``"mean_rate"`` only: Φ = shaping_scale · reward_scale · R̄(s), R̄ the mean-channel sum rate (kb/s)
     of the current positions and gears; 1/(1 − γ) makes Φ the return of keeping it."""
@@ -205,6 +211,7 @@ class ScenarioConfig:
             ("channel", CHANNEL_MODELS),
             ("flight_dims", (2, 3)),
             ("reward_shaping", REWARD_SHAPINGS),
+            ("agent_potential", AGENT_POTENTIALS),
         ):
             if getattr(self, name) not in allowed:
                 _fail(name, getattr(self, name), f"one of {allowed}")

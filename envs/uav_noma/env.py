@@ -56,6 +56,7 @@ from envs.uav_noma.reward import (
     LinkState,
     action_mean_potential,
     mean_rate_potential,
+    own_mean_rate_potential,
     qos_penalty_exponent,
     reward,
 )
@@ -248,6 +249,10 @@ class UAVNomaEnv(gym.Env):
             raise ValueError(f"action={action!r} is invalid: expected an int in [0, {self.table.n_actions})")
         u, turn = self._turn, self._require_reset("step")
         potential = self._potential() if cfg.reward_shaping != "none" else 0.0  # Φ(s), before the move
+        agent_potential = None
+        if cfg.agent_potential == "own_mean_rate":  # Φ_u(s), before the move
+            links = self.sim.links(mean_channel=True)
+            agent_potential = own_mean_rate_potential(cfg, links, u, cfg.shaping_scale)
         row = int(turn.row_of[a])
         valid = row >= 0
         uav_gain = self._moved_gain[u]  # [7, K] g_{u,·} at each move's position, fixed within the time step
@@ -278,6 +283,8 @@ class UAVNomaEnv(gym.Env):
             "altitude_m": float(self._uav_xyz[u, 2]),
             "delivered_mb": 0.0,
         }
+        if agent_potential is not None:
+            info["agent_potential"] = agent_potential
         terminated = False
         if u == cfg.n_uavs - 1:  # book R(t), then advance the world by Δt (MODEL.md §2)
             delivered = sum_rate * cfg.step_s

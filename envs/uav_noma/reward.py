@@ -125,6 +125,17 @@ def mean_rate_potential(cfg: ScenarioConfig, mean_links: LinkState, scale: float
     return scale * cfg.reward_scale * float(rates_bps(cfg, mean_links).sum()) / 1e3
 
 
+def own_mean_rate_potential(cfg: ScenarioConfig, mean_links: LinkState, uav: int, scale: float) -> float:
+    """Φ_u(s) = scale · reward_scale · Σ_{k∈C_u} R̄_k(s)[kb/s]: UAV u's own users' mean-channel rate.
+
+    Beyond the paper (MODEL.md §8, §14). A per-agent potential for a learner that links each UAV's own
+    turns: between two of u's turns the system potential also moves with the other UAVs' moves, which
+    u's action did not cause; u's own users' rate moves mostly with u's own move.
+    """
+    own = mean_links.serving == uav
+    return scale * cfg.reward_scale * float(rates_bps(cfg, mean_links)[own].sum()) / 1e3
+
+
 def action_mean_potential(candidate_rates: np.ndarray, qos_rate_bps: float, reward_scale: float) -> float:
     """Φ(s): the mean reward over the acting UAV's valid actions in turn state s (beyond the paper).
 
