@@ -325,6 +325,22 @@ class UAVNomaEnv(gym.Env):
             title=f"{cfg.access.upper()}  U={cfg.n_uavs} K={cfg.n_users}",
         )
 
+    # ------------------------------------------------------------------ any UAV's view (MODEL.md §10.7)
+    def observation_of(self, u: int) -> dict[str, np.ndarray]:
+        """UAV u's observation of the current state (mask included), as ``step`` would return it were
+        it u's turn now; changes no state. Used by the PettingZoo envs (``envs.uav_noma.multiagent``).
+        """
+        self._require_reset("observation_of")
+        if not 0 <= u < self.cfg.n_uavs:
+            raise ValueError(f"u={u!r} is invalid: expected an int in [0, {self.cfg.n_uavs})")
+        saved = self._turn, self._turn_actions, self._turn_candidates
+        try:
+            self._turn = u
+            self._start_turn()  # u's valid actions in the current state
+            return self._observation()
+        finally:
+            self._turn, self._turn_actions, self._turn_candidates = saved
+
     # ------------------------------------------------------------------ internals
     def _map_rng(self, seed: int | None) -> np.random.Generator:
         """Generator of the street map: ``scenario_seed`` or ``map_seed`` (the same map for the same
