@@ -4,6 +4,10 @@
 :data:`experiments.registry.RUNS` that is not finished yet. A run is one (figure, variant, seed) and
 lives in ``<results>/<figure>/<variant>/seed<k>/`` (the files: :mod:`experiments.results`).
 
+Both regimes (MODEL.md §13) are in the run table: ``--only F1_paper,F2_paper,F3_paper,F5_paper,T1_paper``
+selects the paper regime's runs (``<figure>/<variant>@paper``, seed s on scenario 1000 + s), ``--only
+F1,F3,F5,T1`` the generalization regime's.
+
 This module only schedules and runs: what the runs are is :mod:`experiments.registry`, the folder
 layout, markers and locks are :mod:`experiments.results`, and how a run's training is launched
 (``python -m sb3_sdqn.train`` arguments, ``spec.json``) is :mod:`experiments.launch`. Training goes
@@ -531,7 +535,11 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--f4-seeds", type=int, default=3)
     parser.add_argument("-j", "--jobs", type=int, default=2, help="runs at once (one core each)")
     parser.add_argument("--results", type=Path, default=ROOT / "results")
-    parser.add_argument("--only", default=None, help=f"comma-separated figures, of {','.join(FIGURES)}")
+    parser.add_argument(
+        "--only",
+        default=None,
+        help=f"comma-separated figures, of {','.join(FIGURES)} (<figure>_paper: in the paper regime)",
+    )
     parser.add_argument(
         "--variants", default=None, help="comma-separated variants (e.g. sdqn,dqn): only these"
     )

@@ -16,7 +16,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from experiments.registry import CLAIMS, CSV_COLUMNS, PLOTS
+from experiments.metrics import NOT_RUN
+from experiments.registry import CLAIMS, CSV_COLUMNS, PLOTS, TABLES
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 MIN_PNG_BYTES = 10_000
@@ -85,17 +86,20 @@ def _check_csv(path: Path, name: str, strict: bool) -> list[str]:
     return _numeric_problems(str(path), table, CSV_COLUMNS[name], strict)
 
 
-def _check_t1(figures: Path, claims: list[str]) -> list[str]:
+def _check_t1(figures: Path, claims: list[str], name: str = "T1", strict: bool = True) -> list[str]:
+    """A claims table (``T1``, ``T1_paper``): every claim with a verdict (lenient: or not run yet)."""
     problems = []
-    table = pd.read_csv(figures / "T1.csv") if (figures / "T1.csv").is_file() else pd.DataFrame()
-    if "verdict" in table and not set(table["verdict"]) <= VERDICTS:
+    path = figures / f"{name}.csv"
+    table = pd.read_csv(path) if path.is_file() else pd.DataFrame()
+    allowed = VERDICTS if strict else VERDICTS | {NOT_RUN}
+    if "verdict" in table and not set(table["verdict"]) <= allowed:
         problems.append(
-            f"T1.csv: verdicts {sorted(set(table['verdict']) - VERDICTS)} are not in {sorted(VERDICTS)}"
+            f"{name}.csv: verdicts {sorted(set(table['verdict']) - allowed)} are not in {sorted(allowed)}"
         )
     if "id" in table and list(table["id"]) != claims:
-        problems.append(f"T1.csv: claims {list(table['id'])}, expected {claims}")
-    markdown = (figures / "T1.md").read_text() if (figures / "T1.md").is_file() else ""
-    problems += [f"T1.md: no row for {c}" for c in claims if f"| {c} |" not in markdown]
+        problems.append(f"{name}.csv: claims {list(table['id'])}, expected {claims}")
+    markdown = (figures / f"{name}.md").read_text() if (figures / f"{name}.md").is_file() else ""
+    problems += [f"{name}.md: no row for {c}" for c in claims if f"| {c} |" not in markdown]
     return problems
 
 
@@ -122,9 +126,10 @@ def check_outputs(docs: Path, strict: bool = True) -> list[str]:
     problems: list[str] = []
     for name in PLOTS:
         problems += _check_png(figures / f"{name}.png")
-    for name in (*PLOTS, "T1"):
+    for name in (*PLOTS, *TABLES):
         problems += _check_csv(figures / f"{name}.csv", name, strict)
-    problems += _check_t1(figures, claims)
+    for name in TABLES:
+        problems += _check_t1(figures, claims, name, strict)
     problems += _check_report(docs, claims)
     return problems
 

@@ -9,10 +9,14 @@ them), the runs each figure reads are :data:`experiments.registry.FIGURE_RUNS`.
 
 Missing runs are not an error: a curve with fewer seeds says so in its legend, a missing variant is
 listed in the caption, and a figure without any data is still written (a note in the plot).
+
+F1, F2, F3, F5 and T1 are drawn once per regime (MODEL.md §13): ``F1.png`` in the generalization regime,
+``F1_paper.png`` in the paper regime (:func:`experiments.registry.figure_id`), from the same code.
 """
 
 from __future__ import annotations
 
+import functools
 import json
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
@@ -38,6 +42,7 @@ from experiments.metrics import (
     ladder_table,
     outage_table,
     reference_estimate,
+    regime_table,
     trace_stats,
 )
 from experiments.registry import (
@@ -55,15 +60,24 @@ from experiments.registry import (
     F7_ABLATIONS,
     F7_LEARNED,
     F7_REFERENCES,
+    GENERALIZATION,
     GREEDY,
     LADDER,
     OUTAGE,
+    PAPER_REGIME,
+    REGIME_FIGURES,
+    REGIME_TEXT,
     SDQN,
     SDQN_PLUS,
     SPECS,
     budget_text,
+    claim_in_regime,
     f4_key,
+    figure_id,
+    in_regime,
     ladder_key,
+    regime_keys,
+    regime_of,
 )
 from experiments.results import OUTAGE_CSV, FigureInfo, Results
 
@@ -92,7 +106,10 @@ def _write_csv(table: pd.DataFrame, path: Path) -> None:
 
 
 def _no_data(ax: Any, what: str) -> None:
-    ax.text(0.5, 0.5, f"no finished runs for {what}", ha="center", va="center", transform=ax.transAxes)
+    import textwrap
+
+    text = textwrap.fill(f"no finished runs (not run yet) for {what}", 48)
+    ax.text(0.5, 0.5, text, ha="center", va="center", transform=ax.transAxes)
 
 
 def _label(key: str, n: int) -> str:
@@ -103,18 +120,22 @@ def _seed_text(counts: Mapping[str, int]) -> str:
     present = [f"{SPECS[k].label}: {n}" for k, n in counts.items() if n]
     missing = [SPECS[k].label for k, n in counts.items() if not n]
     text = "seeds per variant: " + ("; ".join(present) if present else "none")
-    return text + (f". Missing (no finished run): {', '.join(missing)}" if missing else "")
+    return text + (f". Not run yet (no finished run): {', '.join(missing)}" if missing else "")
 
 
 def scenario_text(key: str) -> str:
-    """The scenario of a run key, in the paper's symbols."""
+    """The scenario of a run key, in the paper's symbols, and its regime (MODEL.md §13)."""
     kwargs = {**DEFAULT_SCENARIO, **SPECS[key].env_kwargs}
     return (
         f"U = {kwargs['n_uavs']} UAVs, K = {kwargs['n_users']} users, V_max = "
         f"{kwargs['max_user_speed_mps']:g} m/s, "
         f"P_max = {kwargs['max_tx_power_dbm']:g} dBm, {kwargs.get('channel', '3gpp')} channel, T = 180 s, "
-        "T_r = 60 s"
+        f"T_r = 60 s; {regime_of(key)} regime: {REGIME_TEXT[regime_of(key)]}"
     )
+
+
+def _regime_title(title: str, regime: str) -> str:
+    return f"{title} ({regime} regime)"
 
 
 def _plot_band(ax: Any, x: Any, table: pd.DataFrame, label: str, **style: Any) -> None:
@@ -164,22 +185,23 @@ INTERVAL_FOOTER = f"line: mean over seeds; band: {stats.INTERVAL_METHOD}"
 
 
 # ---------------------------------------------------------------------- F1
-def figure_f1(results: Results, out: Path) -> FigureInfo:
+def figure_f1(results: Results, out: Path, regime: str = GENERALIZATION) -> FigureInfo:
+    name, keys = figure_id("F1", regime), regime_keys(F1_KEYS, regime)
     fig, ax = _figure()
-    data, counts = _curves(ax, results, F1_KEYS)
-    title = "F1: SDQN training, NOMA vs OMA, learning rates 1e-3 and 1e-2"
+    data, counts = _curves(ax, results, keys)
+    title = _regime_title("F1: SDQN training, NOMA vs OMA, learning rates 1e-3 and 1e-2", regime)
     _finish_axes(ax, "training episode", CURVE_Y, title, not any(counts.values()))
     budget = budget_text(results.budget())
-    _save(fig, out / "F1.png", f"{budget}; {INTERVAL_FOOTER}")
-    _write_csv(data, out / "F1.csv")
+    _save(fig, out / f"{name}.png", f"{budget}; {INTERVAL_FOOTER}")
+    _write_csv(data, out / f"{name}.csv")
     caption = (
-        "**F1.** Evaluation throughput (Σ_t R(t) of a test episode, mean over the fixed evaluation "
+        f"**{name}.** Evaluation throughput (Σ_t R(t) of a test episode, mean over the fixed evaluation "
         "episodes) "
         f"vs training episode for SDQN with NOMA and with OMA (FDMA), at the paper's learning rates 1e-3 "
-        f"and 1e-2 (same hyperparameters otherwise). Scenario: {scenario_text(SDQN)}. {budget}. "
+        f"and 1e-2 (same hyperparameters otherwise). Scenario: {scenario_text(keys[0])}. {budget}. "
         f"{_seed_text(counts)}. Line: mean over training seeds; band: {stats.INTERVAL_METHOD}."
     )
-    return FigureInfo("F1", title, caption, "F1.png", "F1.csv", counts)
+    return FigureInfo(name, title, caption, f"{name}.png", f"{name}.csv", counts)
 
 
 # ---------------------------------------------------------------------- F2
@@ -204,11 +226,12 @@ def _street_bands(ax: Any, area_m: float = 1000.0, pitch_m: float = 100.0, width
         ax.axhspan(start, start + width_m, color="0.93", lw=0, zorder=0)
 
 
-def figure_f2(results: Results, out: Path) -> FigureInfo:
-    runs = [r for r in results.get(SDQN) if len(r.trajectories()) >= 2]
+def figure_f2(results: Results, out: Path, regime: str = GENERALIZATION) -> FigureInfo:
+    name, key = figure_id("F2", regime), in_regime(SDQN, regime)
+    runs = [r for r in results.get(key) if len(r.trajectories()) >= 2]
     fig, (plan, height) = _figure(ncols=2, width=11.0, height=5.0)
-    title = "F2: trajectory of a UAV serving a 2-user cluster"
-    counts = {SDQN: len(runs)}
+    title = _regime_title("F2: trajectory of a UAV serving a 2-user cluster", regime)
+    counts = {key: len(runs)}
     rows, extra = [], {}
     if runs:
         run = runs[0]
@@ -246,6 +269,7 @@ def figure_f2(results: Results, out: Path) -> FigureInfo:
         }
     else:
         _no_data(plan, title)
+    fig.suptitle(title, fontsize=11)
     plan.set(xlabel="x (m)", ylabel="y (m)", title="(a) plan view (users dotted, × = at the end)")
     height.set(xlabel="t (s)", ylabel="altitude h (m)", title="(b) altitude profile", ylim=(20, 150))
     for ax in (plan, height):
@@ -255,12 +279,12 @@ def figure_f2(results: Results, out: Path) -> FigureInfo:
     budget = results.budget()
     _save(
         fig,
-        out / "F2.png",
+        out / f"{name}.png",
         f"{budget_text(budget)}; training seed {extra.get('seed', 'n/a')}, evaluation episode 1",
     )
     columns = ["checkpoint_episode", "t_s", "kind", "index", "x_m", "y_m", "z_m", "serving"]
     data = pd.concat(rows, ignore_index=True)[columns] if rows else pd.DataFrame(columns=columns)
-    _write_csv(data, out / "F2.csv")
+    _write_csv(data, out / f"{name}.csv")
     if extra:
         what = (
             f"UAV {extra['uav']} of training seed {extra['seed']}, which serves exactly 2 users during "
@@ -271,39 +295,40 @@ def figure_f2(results: Results, out: Path) -> FigureInfo:
         early, later = extra["episodes"]
         models = f"the SDQN models saved after {early:g} and {later:g} training episodes"
     else:
-        what, models = "no run with both trajectory files", "n/a"
+        what, models = "no run with both trajectory files (not run yet)", "n/a"
     caption = (
-        "**F2.** Plan view (a) and altitude profile (b) in the first evaluation episode (seed 10000) of "
+        f"**{name}.** Plan view (a) and altitude profile (b) in the first evaluation episode (seed 10000) of "
         f"{what}, "
         f"flown by {models} (the paper's 100 and 250 of 300, scaled to the budget). Scenario: "
-        f"{scenario_text(SDQN)}. {budget_text(budget)}. One seed (a trajectory, not a statistic)."
+        f"{scenario_text(key)}. {budget_text(budget)}. One seed (a trajectory, not a statistic)."
     )
-    return FigureInfo("F2", title, caption, "F2.png", "F2.csv", counts, extra)
+    return FigureInfo(name, title, caption, f"{name}.png", f"{name}.csv", counts, extra)
 
 
 # ---------------------------------------------------------------------- F3
-def figure_f3(results: Results, out: Path) -> FigureInfo:
+def figure_f3(results: Results, out: Path, regime: str = GENERALIZATION) -> FigureInfo:
+    name, keys = figure_id("F3", regime), regime_keys(F3_KEYS, regime)
     fig, ax = _figure()
-    data, counts = _curves(ax, results, F3_KEYS, trace_stats, x="t_s")
+    data, counts = _curves(ax, results, keys, trace_stats, x="t_s")
     t_end = float(data["t_s"].max()) if len(data) else 0.0
     for t in (RECLUSTER_S, 2 * RECLUSTER_S):
         if t <= t_end:  # re-clustering instants inside the episode
             ax.axvline(t, color="0.5", lw=0.8, ls="--")
-    title = "F3: sum rate in a test episode, with and without re-clustering"
+    title = _regime_title("F3: sum rate in a test episode, with and without re-clustering", regime)
     _finish_axes(ax, "t (s)", "sum rate R(t) (kb/s)", title, not any(counts.values()))
     budget = budget_text(results.budget())
-    _save(fig, out / "F3.png", f"final models; {budget}; {INTERVAL_FOOTER}")
-    _write_csv(data, out / "F3.csv")
+    _save(fig, out / f"{name}.png", f"final models; {budget}; {INTERVAL_FOOTER}")
+    _write_csv(data, out / f"{name}.csv")
     caption = (
-        "**F3.** Sum rate R(t) per time step of the final models (end of training) in the test episodes: "
-        "SDQN with "
+        f"**{name}.** Sum rate R(t) per time step of the final models (end of training) in the test "
+        "episodes: SDQN with "
         "re-clustering every 60 s (vertical dashed lines: t = 60 and 120 s), SDQN with the t = 0 clusters "
         "kept, and mutual learning "
         f"(shared DQN, equal clusters of K/U = 2). Per seed, R(t) is averaged over the fixed evaluation "
-        f"episodes. Scenario: {scenario_text(SDQN)}. {budget}. {_seed_text(counts)}. Line: mean over "
+        f"episodes. Scenario: {scenario_text(keys[0])}. {budget}. {_seed_text(counts)}. Line: mean over "
         f"training seeds; band: {stats.INTERVAL_METHOD}."
     )
-    return FigureInfo("F3", title, caption, "F3.png", "F3.csv", counts)
+    return FigureInfo(name, title, caption, f"{name}.png", f"{name}.csv", counts)
 
 
 # ---------------------------------------------------------------------- F4
@@ -444,12 +469,20 @@ def _schemes_figure(
     return counts, budget
 
 
-def figure_f5(results: Results, out: Path) -> FigureInfo:
-    title = "F5: trajectory / learning schemes"
-    counts, budget = _schemes_figure(results, out, "F5", title, F5_LEARNED, F5_REFERENCES)
+def figure_f5(results: Results, out: Path, regime: str = GENERALIZATION) -> FigureInfo:
+    name, learned = figure_id("F5", regime), regime_keys(F5_LEARNED, regime)
+    title = _regime_title("F5: trajectory / learning schemes", regime)
+    references = regime_keys(F5_REFERENCES, regime)
+    counts, budget = _schemes_figure(results, out, name, title, learned, references)
+    if regime == PAPER_REGIME:
+        bands = (
+            f"references, one run per training seed on that seed's scenario: band = {stats.INTERVAL_METHOD}"
+        )
+    else:
+        bands = "deterministic references (one run): band = 95 % bootstrap CI over the evaluation episodes"
     caption = (
-        "**F5.** Evaluation throughput vs training episode of the learning schemes: independent DQN (one "
-        "network "
+        f"**{name}.** Evaluation throughput vs training episode of the learning schemes: independent DQN "
+        "(one network "
         "and buffer per UAV, same compute), SDQN-2D (fixed 100 m altitude), mutual learning (equal "
         "clusters), "
         "SDQN-3D without masking (invalid actions penalized), SDQN-3D, and sb3-contrib MaskablePPO on the "
@@ -457,12 +490,11 @@ def figure_f5(results: Results, out: Path) -> FigureInfo:
         f"env and budget; horizontal lines: the scripted references circular (100 m round the cluster "
         "centroid), greedy (one-step look-ahead on the mean channel, the model-based reference) and random "
         "valid "
-        f"actions, evaluated on the same episodes. Scenario: {scenario_text(SDQN)}. {budget}. "
+        f"actions, evaluated on the same episodes. Scenario: {scenario_text(learned[0])}. {budget}. "
         f"{_seed_text(counts)}. Learned: mean over training seeds, band {stats.INTERVAL_METHOD}; "
-        "deterministic "
-        f"references (one run): band = 95 % bootstrap CI over the evaluation episodes."
+        f"{bands}."
     )
-    return FigureInfo("F5", title, caption, "F5.png", "F5.csv", counts)
+    return FigureInfo(name, title, caption, f"{name}.png", f"{name}.csv", counts)
 
 
 # ---------------------------------------------------------------------- F7 (beyond the paper: SDQN+)
@@ -532,10 +564,11 @@ def figure_f6(results: Results, out: Path) -> FigureInfo:
 
 
 # ---------------------------------------------------------------------- T1: the claims
-def table_t1(results: Results, out: Path) -> FigureInfo:
-    rows = [evaluate_claim(c, results) for c in CLAIMS]
+def table_t1(results: Results, out: Path, regime: str = GENERALIZATION) -> FigureInfo:
+    name = figure_id("T1", regime)
+    rows = [evaluate_claim(claim_in_regime(c, regime), results) for c in CLAIMS]
     table = pd.DataFrame(rows)
-    _write_csv(table, out / "T1.csv")
+    _write_csv(table, out / f"{name}.csv")
     lines = [
         "| id | claim | paper | measured [95 % CI] | verdict | paper value in CI | seeds (a, b) |",
         "|---|---|---|---|---|---|---|",
@@ -546,18 +579,49 @@ def table_t1(results: Results, out: Path) -> FigureInfo:
             f"| {r['id']} | {r['claim']} | {r['paper']} | {r['measured_text']} | **{r['verdict']}** | "
             f"{r['paper_in_ci']} | {seeds} |"
         )
-    (out / "T1.md").write_text("\n".join(lines) + "\n")
-    counts = {k: len(results.get(k)) for c in CLAIMS for k in (c.a, c.b) if k}
+    (out / f"{name}.md").write_text("\n".join(lines) + "\n")
+    counts = {k: len(results.get(k)) for r in rows for k in (r["a"], r["b"]) if k and k != OUTAGE}
     caption = (
-        f"**T1.** The paper's claims (MODEL.md §11) against this campaign. Ratios are mean(a)/mean(b) − 1 "
+        f"**{name}.** The paper's claims (MODEL.md §11) against this campaign, in the {regime} regime "
+        f"({REGIME_TEXT[regime]}). Ratios are mean(a)/mean(b) − 1 "
         f"over training seeds of per-seed values; {stats.INTERVAL_METHOD}, the groups resampled "
-        f"independently (C10: paired by seed; C12: paired over the Monte-Carlo draws). "
-        f"{budget_text(results.budget())}."
+        f"independently (C10: paired by seed; C12: paired over the Monte-Carlo draws; F6's simulation has "
+        f"no scenario, so C12 is the same row in both regimes). A claim whose runs have not finished reads "
+        f"'not run yet' instead of a verdict. {budget_text(results.budget())}."
     )
-    return FigureInfo("T1", "T1: claims", caption, "T1.md", "T1.csv", counts, {"rows": rows})
+    title = _regime_title("T1: claims", regime)
+    return FigureInfo(name, title, caption, f"{name}.md", f"{name}.csv", counts, {"rows": rows})
+
+
+# ---------------------------------------------------------------------- the regimes side by side
+def table_regimes(results: Results, out: Path) -> FigureInfo:
+    """F5's schemes in both regimes: final throughput, share of greedy, gain over the untrained network."""
+    table = regime_table(results)
+    _write_csv(table, out / "regimes.csv")
+    keys = [in_regime(key, regime) for key, regime in zip(table["variant"], table["regime"], strict=True)]
+    counts = {key: len(results.get(key)) for key in keys}
+    caption = (
+        "**Regimes.** F5's schemes in the paper regime and in the generalization regime (MODEL.md §13): "
+        "final throughput (mean over training seeds, "
+        f"{stats.INTERVAL_METHOD}); its share of greedy's in the same regime (paper regime: paired by "
+        "training seed, as seed s of both plays scenario 1000 + s; generalization regime: greedy's one "
+        "deterministic run counts as a constant); and, for the learned schemes, the final throughput vs the "
+        f"first (untrained) evaluation point, paired by seed. {budget_text(results.budget())}."
+    )
+    rows = table.to_dict("records")
+    return FigureInfo(
+        "regimes", "The regimes side by side", caption, "regimes.csv", "regimes.csv", counts, {"rows": rows}
+    )
 
 
 # ---------------------------------------------------------------------- entry point
+_REGIME_FUNCTIONS: dict[str, Callable[..., FigureInfo]] = {
+    "F1": figure_f1,
+    "F2": figure_f2,
+    "F3": figure_f3,
+    "F5": figure_f5,
+    "T1": table_t1,
+}
 FIGURE_FUNCTIONS: dict[str, Callable[[Results, Path], FigureInfo]] = {
     "F1": figure_f1,
     "F2": figure_f2,
@@ -567,6 +631,11 @@ FIGURE_FUNCTIONS: dict[str, Callable[[Results, Path], FigureInfo]] = {
     "F6": figure_f6,
     "F7": figure_f7,
     "T1": table_t1,
+    **{
+        figure_id(f, PAPER_REGIME): functools.partial(_REGIME_FUNCTIONS[f], regime=PAPER_REGIME)
+        for f in REGIME_FIGURES
+    },
+    "regimes": table_regimes,
 }
 
 

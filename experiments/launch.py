@@ -17,7 +17,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from experiments.registry import ENV_ID, Budget, RunSpec
+from experiments.registry import ENV_ID, GENERALIZATION, Budget, RunSpec
 from experiments.results import Run
 
 
@@ -28,16 +28,31 @@ def zoo_env_kwargs(algo: str) -> dict[str, Any]:
     return dict(read_config(config_path(algo), ENV_ID).get("env_kwargs") or {})
 
 
-def run_env_kwargs(spec: RunSpec, budget: Budget) -> dict[str, Any]:
-    """The env of a run: YAML ``env_kwargs`` < budget < the variant's overrides.
+def variant_env_kwargs(spec: RunSpec, seed: int | None) -> dict[str, Any]:
+    """The variant's env overrides for training seed ``seed``, its regime's included (MODEL.md §13).
+
+    A paper-regime run adds ``scenario_seed`` (:func:`experiments.registry.regime_env_kwargs`), so it
+    needs its seed; a generalization-regime run's overrides do not depend on it.
+    """
+    if seed is None:
+        if spec.regime != GENERALIZATION:
+            raise ValueError(
+                f"seed=None is invalid for {spec.key} (regime {spec.regime!r}): expected its seed"
+            )
+        return dict(spec.env_kwargs)
+    return spec.seed_env_kwargs(seed)
+
+
+def run_env_kwargs(spec: RunSpec, budget: Budget, seed: int | None = None) -> dict[str, Any]:
+    """The env of a run (seed ``seed`` of ``spec``): YAML ``env_kwargs`` < budget < the variant's overrides.
 
     Merged by ``sb3_sdqn.zoo.merge_env_kwargs``, the function training itself merges with, so this is
-    the env the run trains on (the worker compares them after training).
+    the env the run trains on (the worker compares them after training) and every evaluation env's.
     """
     from sb3_sdqn.zoo import merge_env_kwargs
 
     base = zoo_env_kwargs(spec.algo) if spec.kind == "train" else {}
-    return merge_env_kwargs(base, budget.env_kwargs, spec.env_kwargs)
+    return merge_env_kwargs(base, budget.env_kwargs, variant_env_kwargs(spec, seed))
 
 
 def turns_per_episode(env_kwargs: Mapping[str, Any]) -> int:
@@ -52,12 +67,13 @@ def train_kwargs(run: Run, budget: Budget, log_folder: Path) -> dict[str, Any]:
     """The keyword arguments of ``sb3_sdqn.train.run`` for ``run`` (stored in ``spec.json`` as ``train``).
 
     Dicts, not ``key:repr`` strings: the worker passes them to ``run`` as they are. The env overrides are
-    the budget's and the variant's; ``run`` merges them over the YAML's ``env_kwargs`` key by key.
+    the budget's and the variant's (a paper-regime run's ``scenario_seed`` included); ``run`` merges them
+    over the YAML's ``env_kwargs`` key by key.
     """
     from sb3_sdqn.zoo import merge_env_kwargs
 
     spec = run.spec
-    turns = turns_per_episode(run_env_kwargs(spec, budget))
+    turns = turns_per_episode(run_env_kwargs(spec, budget, run.seed))
     return {
         "algo": spec.algo, "env_id": ENV_ID, "gym_packages": ["envs"],
         "conf_file": str(Path("zoo_configs") / f"{spec.algo}.yml"),
@@ -68,7 +84,7 @@ def train_kwargs(run: Run, budget: Budget, log_folder: Path) -> dict[str, Any]:
             "--save-freq", str(budget.eval_every * turns),
             "--device", "cpu", "--num-threads", "1",
         ],
-        "env_kwargs": merge_env_kwargs(budget.env_kwargs, spec.env_kwargs),
+        "env_kwargs": merge_env_kwargs(budget.env_kwargs, variant_env_kwargs(spec, run.seed)),
         "hyperparams": {**budget.params.get(spec.algo, {}), **spec.params},
     }  # fmt: skip
 
@@ -83,7 +99,7 @@ def train_argv(run: Run, budget: Budget, log_folder: Path) -> list[str]:
 def make_spec_json(run: Run, budget: Budget, results: Path) -> dict[str, Any]:
     folder = run.folder(results)
     spec = run.spec
-    env_kwargs = run_env_kwargs(spec, budget)
+    env_kwargs = run_env_kwargs(spec, budget, run.seed)
     data: dict[str, Any] = {
         "figure": spec.figure,
         "variant": spec.variant,
@@ -91,6 +107,7 @@ def make_spec_json(run: Run, budget: Budget, results: Path) -> dict[str, Any]:
         "kind": spec.kind,
         "algo": spec.algo,
         "seed": run.seed,
+        "regime": spec.regime,
         "params": dict(spec.params),
         "env_kwargs": env_kwargs,
         "eval_points": spec.eval_points,

@@ -32,17 +32,21 @@ from experiments.registry import (
     F4_POWERS_DBM,
     F4_SCENARIOS,
     F4_SPEEDS_MPS,
+    F5_LEARNED,
+    F5_REFERENCES,
     F7_ABLATIONS,
     FINAL_FRACTION,
     GREEDY,
     LADDER_GREEDY,
     OUTAGE,
     PAPER,
+    REGIMES,
     SDQN,
     SDQN_PLUS,
     SPECS,
     Claim,
     f4_key,
+    in_regime,
     ladder_key,
 )
 from experiments.results import OUTAGE_CSV, TRACE_CSV, Results, RunData
@@ -52,6 +56,8 @@ CONVERGENCE_WINDOW = 3
 EQUIVALENCE_MARGIN = 0.10
 """|relative change| below which "no learning" counts as no change (claim C10)."""
 RECLUSTER_S = 60.0
+NOT_RUN = "not run yet"
+"""A claim's status (in place of a verdict) while the runs it compares have not finished."""
 
 
 # ---------------------------------------------------------------------- per-seed numbers
@@ -280,6 +286,60 @@ def f4_shares(results: Results) -> dict[float, stats.Estimate]:
     return shares
 
 
+def share_of_reference(runs: Sequence[RunData], reference: Sequence[RunData]) -> stats.Estimate | None:
+    """Final throughput of ``runs`` as a share of a scripted reference's (1: as good), mean and 95 % CI.
+
+    A reference with one run per seed (the paper regime: seed s of both plays scenario 1000 + s) is
+    paired by seed, over the seeds both have (the ratio of means, resampled together); a deterministic
+    reference with one run (the generalization regime: the same 20 episodes for every seed) counts as a
+    constant, so the CI is over ``runs``' seeds alone. None without runs on either side (or no common seed).
+    """
+    if not runs or not reference:
+        return None
+    if len(reference) < 2:
+        constant = reference_estimate(reference)[0].value
+        return stats.mean_ci(per_seed(runs, final_throughput) / constant)
+    mine, theirs = seed_samples(runs)[0], seed_samples(reference)[0]
+    common = sorted(set(mine) & set(theirs))
+    if not common:
+        return None
+    ratio = paired_ratio(np.array([mine[s] for s in common]), np.array([theirs[s] for s in common]))
+    return stats.Estimate(ratio.value + 1, ratio.low + 1, ratio.high + 1, ratio.n)
+
+
+def regime_table(results: Results) -> pd.DataFrame:
+    """F5's schemes in both regimes (MODEL.md §13): final throughput, its share of greedy in the same
+    regime (:func:`share_of_reference`) and, for the learned ones, the gain over the untrained network."""
+    rows = []
+    for key in (*F5_LEARNED, *F5_REFERENCES):
+        for regime in REGIMES:
+            runs = results.get(in_regime(key, regime))
+            final = final_estimate(runs) if runs else None
+            share = (
+                None if key == GREEDY else share_of_reference(runs, results.get(in_regime(GREEDY, regime)))
+            )
+            gain = learning_gain(runs) if runs and SPECS[key].kind == "train" else None
+            rows.append(
+                {
+                    "variant": key,
+                    "label": SPECS[key].label,
+                    "regime": regime,
+                    "n_seeds": len(runs),
+                    **_estimate_columns("final_mb", final),
+                    **_estimate_columns("share_of_greedy", share),
+                    **_estimate_columns("learning_gain", gain),
+                }
+            )
+    return pd.DataFrame(rows)
+
+
+def _estimate_columns(name: str, est: stats.Estimate | None) -> dict[str, float]:
+    """``name``, ``name_ci_low``, ``name_ci_high`` of an estimate (NaN where there is none)."""
+    if est is None:
+        return {name: np.nan, f"{name}_ci_low": np.nan, f"{name}_ci_high": np.nan}
+    return {name: est.value, f"{name}_ci_low": est.low, f"{name}_ci_high": est.high}
+
+
 def share_row(key: str, runs: Sequence[RunData], greedy: Sequence[RunData]) -> dict[str, Any]:
     """Final throughput (mean, CI over seeds) and its share of greedy's (ratio CI), one table row."""
     final = stats.mean_ci(per_seed(runs, final_throughput)) if runs else None
@@ -375,7 +435,10 @@ def outage_slope(results: Results) -> stats.Estimate | None:
 
 
 def evaluate_claim(claim: Claim, results: Results) -> dict[str, Any]:
-    """Measure one claim: value, CI, verdict, and whether the paper's value lies in the CI."""
+    """Measure one claim: value, CI, verdict, and whether the paper's value lies in the CI.
+
+    A claim whose runs have not finished (one of its groups has none) gets :data:`NOT_RUN`, not a verdict.
+    """
     budget = results.budget()
     row: dict[str, Any] = {"id": claim.id, "claim": claim.claim, "paper": claim.paper, "source": claim.source}
     a_runs, b_runs = results.get(claim.a), results.get(claim.b)
@@ -396,7 +459,7 @@ def evaluate_claim(claim: Claim, results: Results) -> dict[str, Any]:
         row.update(n_a=est.n, a=OUTAGE)
         verdict = stats.verdict_direction(est, claim.sign)
     else:
-        verdict = stats.INCONCLUSIVE
+        verdict = NOT_RUN
     compared = [runs for runs in (a_runs, b_runs) if runs]
     if est is not None and claim.metric == "convergence" and not all(map(learned, compared)):
         # "Episodes to converge" times the rise to a curve's own final level: with no measurable rise it
@@ -409,7 +472,7 @@ def evaluate_claim(claim: Claim, results: Results) -> dict[str, Any]:
         measured=np.nan if est is None else est.value,
         ci_low=np.nan if est is None else est.low,
         ci_high=np.nan if est is None else est.high,
-        measured_text="no runs"
+        measured_text=NOT_RUN
         if est is None
         else stats.format_ci(est, percent=percent, digits=1 if percent else 3)
         + (f" ({row['note']})" if "note" in row else ""),

@@ -13,6 +13,13 @@ Runs that several figures share (SDQN with the paper's settings is the NOMA curv
 re-clustering curve of F3, the SDQN-3D curve of F5, the (3, 6) / 10 m/s / 29 dBm point of F4 and the
 model of F2) are trained once, under the figure named in their key; :data:`FIGURE_RUNS` says which runs
 each figure reads. Identical configurations trained twice would differ only by noise.
+
+The regimes (MODEL.md §13) are an axis of the run table. Every run above is in the *generalization
+regime* (destinations redrawn every episode, a new map per evaluation episode), and its key is the plain
+``<figure>/<variant>``. The runs of F1, F2, F3, F5 and T1 are repeated in the *paper regime*: key
+``<figure>/<variant>@paper`` (:func:`in_regime`), and training seed s trains and is evaluated on the one
+scenario ``scenario_seed = 1000 + s`` (:func:`scenario_seed`); the figures of that regime are
+``F1_paper``, ``F2_paper``, ``F3_paper``, ``F5_paper`` and ``T1_paper`` (:func:`figure_id`).
 """
 
 from __future__ import annotations
@@ -46,6 +53,76 @@ def split_key(key: str) -> tuple[str, str]:
     """``(figure, variant)`` of a run key."""
     figure, variant = key.split("/")
     return figure, variant
+
+
+# ---------------------------------------------------------------------- regimes (MODEL.md §13)
+PAPER_REGIME = "paper"
+"""One scenario per training seed in training and evaluation (as the authors' code): T1's primary rows."""
+GENERALIZATION = "generalization"
+"""Destinations redrawn every episode, a new map per evaluation episode: every run before the regime axis."""
+REGIMES = (PAPER_REGIME, GENERALIZATION)
+"""Both regimes, the primary first (the report's order)."""
+REGIME_SEPARATOR = "@"
+SCENARIO_SEED_BASE = 1000
+"""Training seed s of the paper regime plays the scenario ``scenario_seed = 1000 + s``.
+
+Why an offset, not s itself: the scenario's map is drawn from ``default_rng(scenario_seed)`` and the
+episode's UAV starts from the reset seed's generator, the same stream for the same integer; 1000 + s
+shares no integer with the training seeds (0, 1, …, 999), the evaluation (10000–10019) and validation
+(20000–20019) seeds or the ladder's ``map_seed = 7``. One scenario per seed, not one for all: the CI over
+seeds then covers the scenario as well as the training noise, so a claim is not about one map alone."""
+REGIME_TEXT = {
+    PAPER_REGIME: "training seed s trains and is evaluated on one fixed scenario, scenario_seed = 1000 + s, "
+    "which fixes map, debris and destinations; only the UAV starts and the fading change between episodes",
+    GENERALIZATION: "destinations redrawn every episode; each evaluation episode on a map of its own, never "
+    "trained on",
+}
+"""What each regime fixes and what it draws, for captions and the report."""
+REGIME_FIGURES = ("F1", "F2", "F3", "F5", "T1")
+"""The figures repeated in the paper regime (T1 with every claim; F6's simulation has no scenario)."""
+
+
+def scenario_seed(seed: int) -> int:
+    """The paper regime's scenario of training seed ``seed`` (:data:`SCENARIO_SEED_BASE` + seed)."""
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < SCENARIO_SEED_BASE:
+        raise ValueError(f"seed={seed!r} is invalid: expected an integer in [0, {SCENARIO_SEED_BASE})")
+    return SCENARIO_SEED_BASE + seed
+
+
+def regime_env_kwargs(regime: str, seed: int) -> dict[str, Any]:
+    """The env overrides of a regime for training seed ``seed`` (training and evaluation envs alike)."""
+    _check_regime(regime)
+    return {"scenario_seed": scenario_seed(seed)} if regime == PAPER_REGIME else {}
+
+
+def _check_regime(regime: str) -> None:
+    if regime not in REGIMES:
+        raise ValueError(f"regime={regime!r} is invalid: expected one of {list(REGIMES)}")
+
+
+def in_regime(key: str, regime: str) -> str:
+    """The key of run ``key`` (a generalization-regime key) in ``regime``: itself, or ``<key>@paper``."""
+    _check_regime(regime)
+    if REGIME_SEPARATOR in key:
+        raise ValueError(f"key={key!r} is invalid: expected a generalization-regime key (no '@')")
+    return key if regime == GENERALIZATION else f"{key}{REGIME_SEPARATOR}{regime}"
+
+
+def regime_of(key: str) -> str:
+    """The regime of a run key (``F1/sdqn@paper``: paper; ``F1/sdqn``: generalization)."""
+    _, sep, regime = key.partition(REGIME_SEPARATOR)
+    return regime if sep else GENERALIZATION
+
+
+def base_key(key: str) -> str:
+    """The generalization-regime key of a run key (``F1/sdqn@paper`` → ``F1/sdqn``)."""
+    return key.partition(REGIME_SEPARATOR)[0]
+
+
+def figure_id(figure: str, regime: str) -> str:
+    """``figure`` in ``regime``: ``F1`` (generalization) or ``F1_paper``, also the name of its files."""
+    _check_regime(regime)
+    return figure if regime == GENERALIZATION else f"{figure}_{regime}"
 
 
 # The paper's figures (F1–F6) and its claims table (T1).
@@ -93,6 +170,9 @@ class RunSpec:
     :param eval_points: ``"all"`` checkpoints (a training curve) or ``"final"`` ones only (F4).
     :param record_f2: also record F2's trajectories.
     :param smoke: part of ``--budget smoke`` (all but most of F4's grid: the smoke covers every code path).
+    :param regime: :data:`GENERALIZATION` or :data:`PAPER_REGIME` (MODEL.md §13); a paper-regime run's
+        variant ends in ``@paper`` and each of its seeds gets :func:`regime_env_kwargs` on top of
+        ``env_kwargs``.
     """
 
     figure: str
@@ -106,6 +186,15 @@ class RunSpec:
     eval_points: str = "all"
     record_f2: bool = False
     smoke: bool = True
+    regime: str = GENERALIZATION
+
+    def __post_init__(self) -> None:
+        _check_regime(self.regime)
+        if regime_of(self.key) != self.regime:
+            raise ValueError(
+                f"variant={self.variant!r} is invalid for regime={self.regime!r}: expected the key "
+                f"in_regime(<key>, {self.regime!r}) gives"
+            )
 
     @classmethod
     def at(cls, key: str, label: str, kind: str, algo: str, **options: Any) -> RunSpec:
@@ -115,6 +204,10 @@ class RunSpec:
     @property
     def key(self) -> str:
         return run_key(self.figure, self.variant)
+
+    def seed_env_kwargs(self, seed: int) -> dict[str, Any]:
+        """The variant's env overrides for training seed ``seed``: ``env_kwargs`` + the regime's."""
+        return {**self.env_kwargs, **regime_env_kwargs(self.regime, seed)}
 
 
 F4_SCENARIOS = ((3, 6), (4, 10))
@@ -282,7 +375,7 @@ def _f7_specs() -> list[RunSpec]:
     return specs
 
 
-RUNS: tuple[RunSpec, ...] = (
+_GENERALIZATION_RUNS: tuple[RunSpec, ...] = (
     RunSpec.at(SDQN, "SDQN-3D (NOMA, lr 1e-3)", "train", "sdqn", record_f2=True),
     RunSpec.at(SDQN_OMA, "OMA, lr 1e-3", "train", "sdqn_oma"),
     RunSpec.at(SDQN_LR_HIGH, "NOMA, lr 1e-2", "train", "sdqn", params=LR_HIGH),
@@ -327,12 +420,12 @@ RUNS: tuple[RunSpec, ...] = (
     *_ladder_specs(),
     *_f7_specs(),
 )
-SPECS: dict[str, RunSpec] = {spec.key: spec for spec in RUNS}
+_GENERALIZATION_SPECS: dict[str, RunSpec] = {spec.key: spec for spec in _GENERALIZATION_RUNS}
 
 
 def _keys_of(figure: str) -> tuple[str, ...]:
-    """The runs owned by ``figure`` (their key starts with it), in table order."""
-    return tuple(s.key for s in RUNS if s.figure == figure)
+    """The generalization-regime runs owned by ``figure`` (their key starts with it), in table order."""
+    return tuple(s.key for s in _GENERALIZATION_RUNS if s.figure == figure)
 
 
 # ---------------------------------------------------------------------- the runs each figure reads
@@ -345,7 +438,7 @@ F7_REFERENCES = (CIRCULAR, RANDOM, GREEDY)
 F7_ABLATIONS = tuple(key for key in _keys_of("F7") if key != SDQN_PLUS)
 """SDQN+ with one ingredient replaced (the candidates) or removed (the ablations), in table order."""
 
-FIGURE_RUNS: dict[str, tuple[str, ...]] = {
+_GENERALIZATION_FIGURE_RUNS: dict[str, tuple[str, ...]] = {
     "F1": F1_KEYS,
     "F2": (SDQN,),
     "F3": F3_KEYS,
@@ -368,13 +461,60 @@ FIGURE_RUNS: dict[str, tuple[str, ...]] = {
         OUTAGE,
     ),
 }
-"""The runs each figure reads (the table T1 and the diagnostic D1 included); the order is the report's."""
+"""The runs each figure of the generalization regime reads (T1 and the diagnostic D1 included)."""
+
+
+def _paper_regime_spec(spec: RunSpec) -> RunSpec:
+    """``spec`` in the paper regime; a scripted reference runs once per seed (each seed is a scenario)."""
+    seeds = "main" if spec.kind == "scripted" else spec.seeds
+    variant = split_key(in_regime(spec.key, PAPER_REGIME))[1]
+    return dataclasses.replace(spec, variant=variant, seeds=seeds, regime=PAPER_REGIME)
+
+
+_PAPER_REGIME_FIGURE_RUNS: dict[str, tuple[str, ...]] = {
+    figure_id(f, PAPER_REGIME): tuple(
+        in_regime(key, PAPER_REGIME)
+        for key in _GENERALIZATION_FIGURE_RUNS[f]
+        if _GENERALIZATION_SPECS[key].kind != "outage"  # F6's simulation has no scenario: C12 reads it as is
+    )
+    for f in REGIME_FIGURES
+}
+RUNS: tuple[RunSpec, ...] = (
+    *_GENERALIZATION_RUNS,
+    *(
+        _paper_regime_spec(_GENERALIZATION_SPECS[base_key(key)])
+        for key in dict.fromkeys(k for keys in _PAPER_REGIME_FIGURE_RUNS.values() for k in keys)
+    ),
+)
+"""Every run: the generalization regime's table, then those of F1, F2, F3, F5 and T1 in the paper regime."""
+SPECS: dict[str, RunSpec] = {spec.key: spec for spec in RUNS}
+FIGURE_RUNS: dict[str, tuple[str, ...]] = {**_GENERALIZATION_FIGURE_RUNS, **_PAPER_REGIME_FIGURE_RUNS}
+"""The runs each figure reads (the tables T1 / T1_paper and the diagnostic D1 included); the order is the
+report's. ``<figure>_paper`` is the figure in the paper regime."""
 FIGURES = tuple(FIGURE_RUNS)
 REQUIRED_SEEDS = {"F1": 5, "F3": 5, "F5": 5, "T1": 5, "F4": 3, "F7": 5}
+REQUIRED_SEEDS |= {figure_id(f, PAPER_REGIME): REQUIRED_SEEDS[f] for f in ("F1", "F3", "F5", "T1")}
 """The issue's minimum seeds at the paper's budget; fewer is reported as such."""
 
-PLOTS = ("F1", "F2", "F3", "F4", "F5", "F6", "F7")
+
+def regime_keys(keys: tuple[str, ...], regime: str) -> tuple[str, ...]:
+    """``keys`` (generalization-regime run keys) in ``regime``."""
+    return tuple(in_regime(key, regime) for key in keys)
+
+
+PLOTS = (
+    "F1",
+    "F2",
+    "F3",
+    "F4",
+    "F5",
+    "F6",
+    "F7",
+    *(figure_id(f, PAPER_REGIME) for f in ("F1", "F2", "F3", "F5")),
+)
 """The figures drawn as ``<id>.png``, each with its data in ``<id>.csv``."""
+TABLES = ("T1", figure_id("T1", PAPER_REGIME))
+"""The claims tables, ``<id>.md`` and ``<id>.csv``: one per regime."""
 _CI = ("ci_low", "ci_high")
 CSV_COLUMNS: dict[str, tuple[str, ...]] = {
     "F1": ("episode", "n_seeds", "mean", *_CI, "variant", "label", "interval_over"),
@@ -405,6 +545,7 @@ CSV_COLUMNS: dict[str, tuple[str, ...]] = {
     ),
     "T1": ("id", "claim", "paper", "measured", *_CI, "verdict", "paper_in_ci", "n_a", "n_b"),
 }
+CSV_COLUMNS.update({figure_id(f, PAPER_REGIME): CSV_COLUMNS[f] for f in REGIME_FIGURES})
 """The columns every figure's CSV (and T1's) has at least: what the figures write and the check requires."""
 
 
@@ -463,6 +604,15 @@ CLAIMS: tuple[Claim, ...] = (
     Claim("S1", "sensitivity, channel='paper': NOMA vs OMA, lr 1e-3", "+13 %", 0.13, "ratio", "final",
           SDQN_CHANNEL_PAPER, SDQN_OMA_CHANNEL_PAPER, source="T1", sensitivity=True),
 )  # fmt: skip
+
+
+def claim_in_regime(claim: Claim, regime: str) -> Claim:
+    """``claim`` measured on ``regime``'s runs (C12 reads F6's simulation, which has no scenario)."""
+    return dataclasses.replace(
+        claim,
+        a=in_regime(claim.a, regime) if claim.a else "",
+        b=in_regime(claim.b, regime) if claim.b else "",
+    )
 
 
 # ---------------------------------------------------------------------- budgets

@@ -4,6 +4,10 @@ Every number in the report is read from ``results/`` (run metadata, evaluation f
 :mod:`experiments.results`), measured by :mod:`experiments.metrics`, or taken from what
 :mod:`experiments.figures` computed; nothing measured is written here by hand, and nothing is computed
 here: this module only writes Markdown.
+
+Its first paragraph says which claims hold in which regime (MODEL.md §13) and why the regimes can differ;
+a regime whose runs have not finished is reported as not run yet, with the command that runs it, never
+with a verdict.
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ from experiments.metrics import (
     CONVERGENCE_LEVEL,
     CONVERGENCE_WINDOW,
     EQUIVALENCE_MARGIN,
+    NOT_RUN,
     final_estimate,
     learning_gain,
     reference_estimate,
@@ -30,9 +35,14 @@ from experiments.registry import (
     F5_LEARNED,
     F5_REFERENCES,
     FIGURE_RUNS,
+    GENERALIZATION,
     GREEDY,
     GREEDY_NO_FADING,
     LADDER,
+    PAPER_REGIME,
+    REGIME_FIGURES,
+    REGIME_TEXT,
+    REGIMES,
     REQUIRED_SEEDS,
     ROOT,
     SDQN,
@@ -42,6 +52,7 @@ from experiments.registry import (
     SDQN_USER_OFFSETS,
     SPECS,
     budget_text,
+    figure_id,
 )
 from experiments.results import FigureInfo, Results, RunData, read_campaign_log, read_rows
 
@@ -62,6 +73,145 @@ def campaign_command(
         flags = f"--episodes {budget['episodes']}"
     only_flag = f" --only {only}" if only else ""
     return f"python -m experiments {flags} --seeds {seeds} --f4-seeds {f4_seeds} -j 2{only_flag}"
+
+
+PAPER_REGIME_ITEMS = tuple(figure_id(f, PAPER_REGIME) for f in REGIME_FIGURES)
+"""The report's items in the paper regime: F1_paper, F2_paper, F3_paper, F5_paper and T1_paper."""
+
+
+def paper_regime_command(budget: Mapping[str, Any] | None, seeds: int) -> str:
+    """The campaign that runs (or completes) every run of the paper regime, and nothing else."""
+    flags = campaign_command(budget, seeds, 0).split(" --seeds")[0].removeprefix("python -m experiments ")
+    return (
+        f"python -m experiments.campaign {flags} --only {','.join(PAPER_REGIME_ITEMS)} --seeds {seeds} -j 2"
+    )
+
+
+def docs_command(budget: Mapping[str, Any] | None, seeds: int, f4_seeds: int) -> str:
+    """The command that rewrites this report from the results there are (no training)."""
+    flags = campaign_command(budget, seeds, f4_seeds).removeprefix("python -m experiments ")
+    return f"python -m experiments --no-campaign {flags.removesuffix(' -j 2')} --docs docs"
+
+
+# ---------------------------------------------------------------------- the regimes (MODEL.md §13)
+def _runs_done(results: Results, items: tuple[str, ...], seeds: int) -> tuple[int, int]:
+    """Finished runs of ``items`` (each run once, at most ``seeds`` seeds per key), and how many there are."""
+    keys = list(dict.fromkeys(k for item in items for k in FIGURE_RUNS[item]))
+    return sum(min(len(results.get(k)), seeds) for k in keys), len(keys) * seeds
+
+
+def _verdict_groups(rows: list[Mapping[str, Any]]) -> str:
+    """``holds: C7, C9; does not hold: C1; …`` of one regime's T1 rows (groups without a claim left out)."""
+    order = (stats.HOLDS, stats.DOES_NOT_HOLD, stats.INCONCLUSIVE, NOT_RUN)
+    groups = {v: [r["id"] for r in rows if r["verdict"] == v] for v in order}
+    return "; ".join(
+        f"{'**' + v + '**' if v != NOT_RUN else v}: {', '.join(ids)}" for v, ids in groups.items() if ids
+    )
+
+
+def _scheme(infos: Mapping[str, FigureInfo], key: str, regime: str) -> Mapping[str, Any] | None:
+    """The row of ``key`` (a generalization-regime key) in ``regime`` of the side-by-side table."""
+    if "regimes" not in infos:
+        return None
+    rows = infos["regimes"].extra["rows"]
+    return next((r for r in rows if r["variant"] == key and r["regime"] == regime and r["n_seeds"]), None)
+
+
+def _ci_text(row: Mapping[str, Any] | None, name: str, share: bool) -> str:
+    """One estimate of a side-by-side row as text: a share (``25 % [20, 31]``) or a relative change."""
+    if row is None or not row["n_seeds"] or not np.isfinite(row[name]):
+        return NOT_RUN
+    value, low, high = row[name], row[f"{name}_ci_low"], row[f"{name}_ci_high"]
+    if share:
+        return f"{100 * value:.0f} %" + (f" [{100 * low:.0f}, {100 * high:.0f}]" if np.isfinite(low) else "")
+    return stats.format_ci(stats.Estimate(value, low, high, int(row["n_seeds"])), percent=True)
+
+
+def _paper_regime_status(
+    paper_rows: list[Mapping[str, Any]], done: int, total: int, commands: tuple[str, str]
+) -> tuple[str, list[Mapping[str, Any]]]:
+    """What the paper regime's T1 says, and its rows with a verdict (C12, without a scenario, left out)."""
+    ran = [r for r in paper_rows if r["verdict"] != NOT_RUN and r["id"] != "C12"]
+    campaign, docs = commands
+    if not ran:
+        text = (
+            f"**not run yet** ({done} of {total} runs finished), so no verdict is given for it; "
+            f"`{campaign}` runs them, then `{docs}` rewrites this report"
+        )
+        return text, ran
+    text = _verdict_groups(paper_rows)
+    if done < total:
+        text += f"; {total - done} of its {total} runs are not finished yet (`{campaign}`)"
+    return text, ran
+
+
+def _regimes_paragraph(
+    infos: Mapping[str, FigureInfo], results: Results, budget: Mapping[str, Any] | None, seeds: int, f4: int
+) -> list[str]:
+    """The report's first paragraph: which claims hold in which regime, and why the regimes can differ."""
+    rows = {r: infos[figure_id("T1", r)].extra["rows"] for r in REGIMES if figure_id("T1", r) in infos}
+    done, total = _runs_done(results, PAPER_REGIME_ITEMS, seeds)
+    commands = paper_regime_command(budget, seeds), docs_command(budget, seeds, f4)
+    paper, ran = _paper_regime_status(rows.get(PAPER_REGIME, []), done, total, commands)
+    general_rows = rows.get(GENERALIZATION, [])
+    lines = [
+        "**Which claims hold in which regime (MODEL.md §13).** T1's primary rows are in the *paper "
+        f"regime*, the authors' set-up: {REGIME_TEXT[PAPER_REGIME]}. The *generalization regime* keeps its "
+        f"rows beside them: {REGIME_TEXT[GENERALIZATION]}. Paper regime: {paper}. Generalization regime: "
+        f"{_verdict_groups(general_rows)}. C12 (F6) is a simulation without a scenario, the same in both."
+    ]
+    if ran:
+        other = {r["id"]: r["verdict"] for r in general_rows}
+        differ = [
+            f"{r['id']} (paper regime: {r['verdict']}; generalization: {other.get(r['id'], NOT_RUN)})"
+            for r in ran
+            if r["verdict"] != other.get(r["id"])
+        ]
+        lines.append(
+            f"The regimes differ on {', '.join(differ)}."
+            if differ
+            else "The regimes agree on every claim that has run in both."
+        )
+    gain = {r: _ci_text(_scheme(infos, SDQN, r), "learning_gain", share=False) for r in REGIMES}
+    share = {r: _ci_text(_scheme(infos, SDQN, r), "share_of_greedy", share=True) for r in REGIMES}
+    lines.append(
+        "Why they can differ: the regimes differ in the scenario alone. In one fixed scenario a network "
+        "can tie good actions to its own position and the CSI, memorizing where its users drive; across "
+        "unseen maps the state of eq. 22, which holds no user geometry, cannot tell it where they go. "
+        "Measured, SDQN's final throughput vs its untrained network (paired by seed): paper regime "
+        f"{gain[PAPER_REGIME]}, generalization regime {gain[GENERALIZATION]}; its share of greedy's "
+        f"throughput in the same regime: {share[PAPER_REGIME]} and {share[GENERALIZATION]} (the table "
+        '"The regimes side by side" below T1).'
+    )
+    return [" ".join(lines), ""]
+
+
+def _regimes_table(infos: Mapping[str, FigureInfo]) -> list[str]:
+    """F5's schemes in both regimes (the side-by-side table)."""
+    info = infos.get("regimes")
+    if info is None:
+        return []
+    lines = [
+        f"### {info.title}",
+        "",
+        info.caption,
+        "",
+        "| scheme | regime | seeds | final throughput (Mb) [95 % CI] | share of greedy [95 % CI] | "
+        "final vs untrained [95 % CI] |",
+        "|---|---|---|---|---|---|",
+    ]
+    for row in info.extra["rows"]:
+        final = NOT_RUN
+        if row["n_seeds"]:
+            n = int(row["n_seeds"])
+            final = stats.format_ci(
+                stats.Estimate(row["final_mb"], row["final_mb_ci_low"], row["final_mb_ci_high"], n), digits=2
+            )
+        share = "–" if row["variant"] == GREEDY else _ci_text(row, "share_of_greedy", share=True)
+        learned = SPECS[row["variant"]].kind == "train"
+        gain = _ci_text(row, "learning_gain", share=False) if learned else "–"
+        lines.append(f"| {row['label']} | {row['regime']} | {row['n_seeds']} | {final} | {share} | {gain} |")
+    return [*lines, "", f"Data: [`figures/{info.csv}`](figures/{info.csv}).", ""]
 
 
 # ---------------------------------------------------------------------- campaign bookkeeping
@@ -100,6 +250,21 @@ def _wall_section(results: Results) -> list[str]:
     return lines
 
 
+_ITEMS = (
+    *(
+        item
+        for f in ("F1", "F2", "F3", "F4", "F5", "F6", "T1")
+        for item in (figure_id(f, PAPER_REGIME), f)
+        if item in FIGURE_RUNS
+    ),
+    "D1",
+    "F7",
+    "L",
+)
+"""The report's items in order: each one of F1, F2, F3, F5 and T1 in the paper regime first, then in the
+generalization regime."""
+
+
 def _budget_section(results: Results, infos: Mapping[str, FigureInfo]) -> list[str]:
     budget = results.budget()
     paper = budget is not None and budget["name"] == "paper"
@@ -109,7 +274,7 @@ def _budget_section(results: Results, infos: Mapping[str, FigureInfo]) -> list[s
         "| item | variants with runs | seeds per variant | required (paper budget) | status |",
         "|---|---|---|---|---|",
     ]
-    for name in ("F1", "F2", "F3", "F4", "F5", "F6", "T1", "D1", "F7", "L"):
+    for name in _ITEMS:
         keys = list(dict.fromkeys(FIGURE_RUNS[name]))
         counts = [len(results.get(k)) for k in keys]
         present = [c for c in counts if c]
@@ -121,8 +286,10 @@ def _budget_section(results: Results, infos: Mapping[str, FigureInfo]) -> list[s
         need = REQUIRED_SEEDS.get(name)
         enough = need is not None and all(c >= need for c in seeded)
         ok = paper and enough and len(present) == len(counts)
-        if name in ("F2", "F6"):
-            status = "complete" if present else "missing"
+        if not present:
+            status = "**not run yet**"
+        elif name in ("F2", "F6", figure_id("F2", PAPER_REGIME)):
+            status = "complete"
         elif ok:
             status = "meets the requirement"
         else:
@@ -349,7 +516,13 @@ def _bandit_test(results: Results, docs_dir: Path | None) -> tuple[list[str], st
 
 def _losses_section(results: Results, docs_dir: Path | None = None) -> list[str]:
     sdqn = results.get(SDQN)
-    lines = ["## Where SDQN loses, and the likeliest reason", ""]
+    lines = [
+        "## Where SDQN loses, and the likeliest reason",
+        "",
+        f"Measured in the generalization regime ({REGIME_TEXT[GENERALIZATION]}), where all the diagnostics "
+        "below ran.",
+        "",
+    ]
     if docs_dir is not None:
         lines += _ablation_lines(docs_dir)
     findings = []
@@ -572,7 +745,10 @@ def _commands(
     lines.append(campaign_command(budget, seeds, f4, name))
     for key in dict.fromkeys(FIGURE_RUNS.get(name, ())):
         runs = results.get(key)
-        if not runs or "train_command" not in runs[0].meta:
+        if not runs:
+            lines.append(f"# {key}: {NOT_RUN} (the campaign above runs it)")
+            continue
+        if "train_command" not in runs[0].meta:
             continue
         lines += [f"# {key}, seed {runs[0].seed} (other seeds: --seed k):", _train_command(runs[0])]
     return [*lines, "```", ""]
@@ -599,19 +775,48 @@ def _figure_section(
     return lines + _commands(info.id, results, budget, seeds, f4)
 
 
+def _t1_section(
+    infos: Mapping[str, FigureInfo],
+    results: Results,
+    docs_dir: Path,
+    regime: str,
+    budget: Mapping[str, Any] | None,
+    seeds: int,
+    f4: int,
+) -> list[str]:
+    """T1 in one regime: caption, table, data and commands."""
+    name = figure_id("T1", regime)
+    if name not in infos:
+        return []
+    info = infos[name]
+    primary = " (the primary rows)" if regime == PAPER_REGIME else ""
+    path = docs_dir / "figures" / info.png
+    table = path.read_text() if path.is_file() else ""
+    return [
+        f"### T1 in the {regime} regime{primary}",
+        "",
+        info.caption,
+        "",
+        table,
+        f"Data: [`figures/{info.csv}`](figures/{info.csv}).",
+        "",
+        *_commands(name, results, budget, seeds, f4),
+    ]
+
+
 def write_report(
     results_dir: Path, docs_dir: Path, infos: Mapping[str, FigureInfo], seeds: int = 5, f4_seeds: int = 3
 ) -> Path:
     """Write ``docs_dir/RESULTS.md`` from the results and the figures :func:`make_figures` wrote."""
     results = Results.load(results_dir)
     budget = results.budget()
-    t1 = (docs_dir / "figures" / "T1.md").read_text() if (docs_dir / "figures" / "T1.md").is_file() else ""
     lines = [
         "# Results: does the paper's SDQN hold up?",
         "",
         "<!-- Generated by `python -m experiments.report` from the campaign's results; do not edit by hand. "
         "-->",
         "",
+        *_regimes_paragraph(infos, results, budget, seeds, f4_seeds),
         "The paper (Rizvi & Boyle) states its gains in words; its figures are blank in the source. This "
         "report "
         "reruns every figure with this project's code (MODEL.md §12), and tests each stated number (MODEL.md "
@@ -627,13 +832,15 @@ def write_report(
         *_budget_section(results, infos),
         "## T1: the paper's claims",
         "",
-        infos["T1"].caption if "T1" in infos else "",
-        "",
-        t1,
         'The sensitivity row S1 repeats C7 with `channel="paper"` (MODEL.md §4: eq. 3 as printed, which both '
-        "reference codes run). Data: [`figures/T1.csv`](figures/T1.csv).",
+        "reference codes run).",
         "",
-        *_commands("T1", results, budget, seeds, f4_seeds),
+        *(
+            line
+            for regime in REGIMES
+            for line in _t1_section(infos, results, docs_dir, regime, budget, seeds, f4_seeds)
+        ),
+        *_regimes_table(infos),
         *_definitions(),
         *_losses_section(results, docs_dir),
         *_commands("D1", results, budget, seeds, f4_seeds),
@@ -641,8 +848,8 @@ def write_report(
         "## Figures",
         "",
     ]
-    for name in ("F1", "F2", "F3", "F4", "F5", "F6"):
-        if name in infos:
+    for name in _ITEMS:
+        if name in infos and infos[name].png.endswith(".png"):
             lines += _figure_section(infos[name], results, budget, seeds, f4_seeds)
     lines += _wall_section(results)
     path = docs_dir / "RESULTS.md"

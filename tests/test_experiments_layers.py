@@ -27,7 +27,7 @@ LAYERS: tuple[frozenset[str], ...] = (
 )
 LAYER = {name: i for i, names in enumerate(LAYERS) for name in names}
 MODULES = sorted(p.stem for p in EXPERIMENTS.glob("*.py"))
-RUN_KEY = re.compile(r"(F\d|T1|D1|L)/[\w.]+")
+RUN_KEY = re.compile(r"(F\d|T1|D1|L)/[\w.]+(@\w+)?")  # a paper-regime key ends in @paper
 
 
 def _imports(name: str) -> set[str]:
@@ -105,5 +105,7 @@ def test_the_registry_spells_the_keys_it_names() -> None:
     from experiments import registry
 
     assert registry.SDQN == "F1/sdqn" and registry.SDQN in registry.SPECS
+    assert registry.in_regime(registry.SDQN, registry.PAPER_REGIME) == "F1/sdqn@paper"
+    assert RUN_KEY.fullmatch(registry.in_regime(registry.SDQN_LR_HIGH, registry.PAPER_REGIME))
     assert registry.split_key(registry.GREEDY) == ("F5", "greedy")
     assert all(key in registry.SPECS for keys in registry.FIGURE_RUNS.values() for key in keys)

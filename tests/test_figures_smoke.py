@@ -98,6 +98,70 @@ def test_results_md_embeds_figures_t1_and_commands(smoke: dict) -> None:
     assert "budget 'smoke'" in text  # the report says which budget it got
 
 
+def test_paper_regime_runs_train_and_evaluate_on_their_seeds_scenario(smoke: dict) -> None:
+    """Every paper-regime run of the smoke: scenario_seed = 1000 + seed in the training env (spec and the
+    env rl-zoo3 saved) and in the evaluation env; no generalization-regime run has one."""
+    from sb3_sdqn.cli_checks import read_run_yaml
+
+    paper = [r for r in campaign.select_runs(None, SMOKE, 2, 2) if r.spec.regime == registry.PAPER_REGIME]
+    assert {r.spec.kind for r in paper} == {"train", "scripted"} and len(paper) == 30
+    for run in paper:
+        spec = json.loads((run.folder(smoke["results"]) / results.SPEC).read_text())
+        scenario = {"scenario_seed": 1000 + run.seed}
+        assert spec["regime"] == registry.PAPER_REGIME
+        assert spec["env_kwargs"].items() >= scenario.items()  # what every evaluation env is built with
+        if spec["kind"] == "train":
+            assert spec["train"]["env_kwargs"].items() >= scenario.items()
+            assert f"scenario_seed:{1000 + run.seed}" in spec["train_command"]
+            (saved,) = (run.folder(smoke["results"]) / "logs").glob("*/*/UAVNoma-v0/config.yml")
+            assert dict(read_run_yaml(saved)["env_kwargs"]).items() >= scenario.items()
+    general = json.loads((smoke["results"] / "F5" / "greedy" / "seed0" / results.SPEC).read_text())
+    assert "scenario_seed" not in general["env_kwargs"] and general["regime"] == registry.GENERALIZATION
+
+
+def test_report_renders_both_regimes(smoke: dict) -> None:
+    """The first paragraph gives each regime's verdicts; T1, F1, F2, F3 and F5 appear in both regimes."""
+    text = (smoke["docs"] / "RESULTS.md").read_text()
+    first = text.split("\n\n")[2]
+    assert first.startswith("**Which claims hold in which regime")
+    paper = first.split("Paper regime: ")[1].split(". Generalization regime: ")[0]
+    assert "not run yet" not in paper and "C12" in paper  # every paper-regime run is there
+    for part in (
+        "### T1 in the paper regime (the primary rows)",
+        "### T1 in the generalization regime",
+        "### The regimes side by side",
+        "](figures/F5_paper.png)",
+        "](figures/F2_paper.png)",
+    ):
+        assert part in text
+    table = pd.read_csv(smoke["docs"] / "figures" / "T1_paper.csv")
+    assert set(table["a"].dropna()) - {registry.OUTAGE} <= {k for k in registry.SPECS if k.endswith("@paper")}
+    regimes = pd.read_csv(smoke["docs"] / "figures" / "regimes.csv")
+    assert set(regimes["regime"]) == set(registry.REGIMES) and (regimes["n_seeds"] == 2).sum() >= 16
+
+
+def test_report_without_the_paper_regime_says_not_run_yet(smoke: dict, tmp_path: Path) -> None:
+    """The generalization regime alone: its verdicts stand, the paper regime's are "not run yet" with the
+    command that runs them, and nothing crashes."""
+    import shutil
+
+    from experiments.figures import make_figures
+    from experiments.report import write_report
+
+    copy, docs = tmp_path / "results", tmp_path / "docs"
+    shutil.copytree(smoke["results"], copy, ignore=shutil.ignore_patterns("*@paper", "logs"))
+    infos = make_figures(copy, docs)
+    text = write_report(copy, docs, infos, seeds=2, f4_seeds=2).read_text()
+    first = text.split("\n\n")[2]
+    assert "Paper regime: **not run yet** (0 of 30 runs finished), so no verdict is given" in first
+    assert "`python -m experiments.campaign --budget smoke --only F1_paper,F2_paper" in first
+    assert "Generalization regime: **holds**" in first or "Generalization regime: **inconclusive**" in first
+    paper = pd.read_csv(docs / "figures" / "T1_paper.csv")
+    assert set(paper["verdict"]) <= {"not run yet", "holds", "does not hold"}  # C12 alone has a verdict
+    assert (paper["verdict"] == "not run yet").sum() == len(CLAIMS) - 1
+    assert "| F1_paper | 0 of 4 | 0 | 5 | **not run yet** |" in text
+
+
 def test_run_folders_hold_curve_trace_and_marker(smoke: dict) -> None:
     folder = smoke["results"] / "F1" / "sdqn" / "seed0"
     curve = pd.read_csv(folder / "eval_curve.csv")
