@@ -21,7 +21,9 @@ episodes, alone and with either its move or its gear replaced by the greedy refe
 
 Run: ``python -m experiments.ablation [--docs docs] [--q-run results/D1/sdqn_bandit/seed0]`` →
 ``<docs>/figures/greedy_ablation.csv``, ``reward_snr.csv`` and (when the run exists) ``q_ranking.csv``;
-``python -m experiments.ablation --regression-ceiling`` → ``regression_ceiling.csv`` only.
+``python -m experiments.ablation --regression-ceiling`` → ``regression_ceiling.csv`` only;
+``--encoder set`` (a set encoder of the own users beside the flat state) and ``--regression-episodes N``
+write ``regression_ceiling_<encoder>_<N>.csv`` instead.
 """
 
 from __future__ import annotations
@@ -201,16 +203,17 @@ REGRESSION_ENV = {
 """L0's env (mean channel) with SDQN+'s state (zoo_configs/sdqn_plus.yml)."""
 
 
-def _regression_data(n_episodes: int, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(obs, mask, centred one-step reward of every action) of the turns of greedy/random trajectories.
+def _regression_data(n_episodes: int, seed: int) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray]:
+    """(obs keys "obs" and "users", mask, centred one-step reward of every action) of greedy/random turns.
 
     Training episodes ``0..n_episodes-1``; at each turn the greedy or (half the time) a random valid
-    action is taken, so the data cover states off greedy's path too.
+    action is taken, so the data cover states off greedy's path too. The "users" rows (MODEL.md §7.3)
+    are a separate key: the flat state, and so the MLP's data, are the same with or without them.
     """
-    env = gym.make("UAVNoma-v0", **REGRESSION_ENV)
+    env = gym.make("UAVNoma-v0", **REGRESSION_ENV, observe_user_set=True)
     sim, rng = env.unwrapped.sim, np.random.default_rng(seed)
     greedy = GreedyPolicy(env)
-    observations, masks, targets = [], [], []
+    observations, users, masks, targets = [], [], [], []
     for episode in range(n_episodes):
         obs, _ = env.reset(seed=episode)
         done = False
@@ -220,12 +223,14 @@ def _regression_data(n_episodes: int, seed: int) -> tuple[np.ndarray, np.ndarray
             rewards = true_rewards(sim, valid)
             target[valid] = rewards - rewards.mean()
             observations.append(obs["obs"])
+            users.append(obs["users"])
             masks.append(obs["action_mask"])
             targets.append(target)
             action = greedy._act(sim) if rng.random() < 0.5 else int(rng.choice(valid))
             obs, _, terminated, truncated, _ = env.step(action)
             done = terminated or truncated
-    return np.array(observations), np.array(masks, dtype=np.float32), np.array(targets)
+    states = {"obs": np.array(observations), "users": np.array(users)}
+    return states, np.array(masks, dtype=np.float32), np.array(targets)
 
 
 class _Combined:
@@ -240,7 +245,7 @@ class _Combined:
         import torch
 
         with torch.no_grad():
-            q = self.net(torch.as_tensor(observation["obs"])).numpy()
+            q = self.net({k: torch.as_tensor(observation[k]) for k in ("obs", "users")}).numpy()
         return np.array([self._act(env.unwrapped.sim, q[i]) for i, env in enumerate(self.envs)]), None
 
     def _act(self, sim: Any, q: np.ndarray) -> int:
@@ -255,28 +260,63 @@ class _Combined:
         return int(valid[np.argmax(q[valid])])
 
 
+ENCODERS = ("mlp", "set")
+"""The regression ceiling's inputs: the flat state (SDQN+'s MLP), or it plus a set encoder of the users."""
+
+
+def _regression_net(encoder: str, x: dict[str, Any], n_actions: int) -> Any:
+    """SDQN+'s head on the flat state, or on it plus :class:`sb3_sdqn.policies.SetObsExtractor`'s pooling."""
+    import torch
+    from gymnasium import spaces
+
+    from sb3_sdqn.heads import BlockQHead
+    from sb3_sdqn.policies import SetObsExtractor
+
+    if encoder not in ENCODERS:
+        raise ValueError(f"encoder={encoder!r} is invalid: expected one of {list(ENCODERS)}")
+    obs_space = spaces.Dict(
+        {k: spaces.Box(-np.inf, np.inf, tuple(v.shape[1:]), np.float32) for k, v in x.items()}
+    )
+    keys = ("obs",) if encoder == "mlp" else ()
+    extractor = SetObsExtractor(obs_space, set_key="users") if encoder == "set" else None
+    width = extractor.features_dim if extractor is not None else x["obs"].shape[1]
+    head = BlockQHead(width, [128, 128], torch.nn.ReLU, n_actions, SDQN_PLUS_BLOCKS, True, True)
+
+    class Net(torch.nn.Module):
+        def __init__(self) -> None:
+            super().__init__()
+            self.extractor, self.head = extractor, head
+
+        def forward(self, batch: dict[str, Any]) -> Any:
+            return self.head(batch[keys[0]] if self.extractor is None else self.extractor(batch))
+
+    return Net()
+
+
 def regression_ceiling(
-    n_episodes: int = 30, iterations: int = 30_000, n_eval: int = 10, seed: int = 0
+    n_episodes: int = 30, iterations: int = 30_000, n_eval: int = 10, seed: int = 0, encoder: str = "mlp"
 ) -> list[dict[str, Any]]:
     """Fit SDQN+'s network to every action's one-step reward, then play it (module docstring).
 
+    :param encoder: ``"mlp"`` (SDQN+'s network) or ``"set"`` (plus a set encoder of the own users).
     :return: one row per policy: ``policy``, ``mean_mb`` (validation episodes), plus the fit's
         ``rmse`` and the target's ``reward_diff_std`` on the first row.
     """
     import torch
 
     from experiments.evaluation import VALIDATION_SEEDS
-    from sb3_sdqn.heads import BlockQHead
 
     torch.set_num_threads(1)  # a small network: one thread is fastest, and it shares the cores
     torch.manual_seed(seed)
-    x, m, y = (torch.as_tensor(a) for a in _regression_data(n_episodes, seed))
-    net = BlockQHead(x.shape[1], [128, 128], torch.nn.ReLU, y.shape[1], SDQN_PLUS_BLOCKS, True, True)
+    states, masks, targets = _regression_data(n_episodes, seed)
+    x = {k: torch.as_tensor(v) for k, v in states.items()}
+    m, y = torch.as_tensor(masks), torch.as_tensor(targets)
+    net = _regression_net(encoder, x, y.shape[1])
     optimizer = torch.optim.Adam(net.parameters(), lr=5e-4)
     generator = torch.Generator().manual_seed(seed)
     for _ in range(iterations):
-        rows = torch.randint(len(x), (128,), generator=generator)
-        loss = (((net(x[rows]) - y[rows]) ** 2) * m[rows]).sum() / m[rows].sum()
+        rows = torch.randint(len(y), (128,), generator=generator)
+        loss = (((net({k: v[rows] for k, v in x.items()}) - y[rows]) ** 2) * m[rows]).sum() / m[rows].sum()
         optimizer.zero_grad()
         loss.backward()
         optimizer.step()
@@ -294,7 +334,7 @@ def regression_ceiling(
         out.append({"policy": label, "mean_mb": float(result.throughput_mb.mean())})
     greedy = evaluate("greedy", REGRESSION_ENV, n_eval, seeds=VALIDATION_SEEDS)
     out.append({"policy": "greedy", "mean_mb": float(greedy.throughput_mb.mean())})
-    out[0].update(rmse=rmse, reward_diff_std=float(y[m > 0].std()), turns=len(x))
+    out[0].update(rmse=rmse, reward_diff_std=float(y[m > 0].std()), turns=len(y))
     return out
 
 
@@ -313,14 +353,17 @@ def main() -> None:
     parser.add_argument("--q-run", type=Path, default=Path("results") / SDQN_BANDIT / "seed0")
     parser.add_argument("--snr-episodes", type=int, default=4, help="episodes of the signal-to-noise check")
     parser.add_argument("--regression-ceiling", action="store_true", help="only the SDQN+ regression ceiling")
+    parser.add_argument("--encoder", choices=ENCODERS, default="mlp", help="the regression ceiling's network")
+    parser.add_argument("--regression-episodes", type=int, default=30, help="the regression ceiling's data")
     args = parser.parse_args()
     if args.regression_ceiling:
-        rows = regression_ceiling()
+        rows = regression_ceiling(args.regression_episodes, encoder=args.encoder)
         for row in rows:
             print(f"{row['policy']:28s} {row['mean_mb']:7.2f} Mb")
+        default = (args.encoder, args.regression_episodes) == ("mlp", 30)
+        name = "regression_ceiling" + ("" if default else f"_{args.encoder}_{args.regression_episodes}")
         _write_rows(
-            [{k: row.get(k, "") for k in rows[0]} for row in rows],
-            args.docs / "figures" / "regression_ceiling.csv",
+            [{k: row.get(k, "") for k in rows[0]} for row in rows], args.docs / "figures" / f"{name}.csv"
         )
         return
     rows = run(args.episodes)

@@ -10,6 +10,7 @@ import pytest
 
 import envs  # noqa: F401  (registers UAVNoma-v0)
 from envs.uav_noma.actions import HOVER
+from experiments import ablation
 from experiments.ablation import VARIANTS, RestrictedGreedy, reward_signal_to_noise, run
 
 
@@ -84,3 +85,19 @@ def test_q_ranking_rows_of_an_untrained_network():
         assert -1 <= r["spearman"] <= 1 or np.isnan(r["spearman"])  # NaN: all rewards equal
         assert r["regret_of_gap"] >= 0 and r["reward_std"] >= 0
         assert 0 <= r["q_centred_rmse"] <= r["q_rmse"] + 1e-12  # centring removes the common offset
+
+
+def test_regression_ceiling_data_targets_and_both_encoders_are_consistent():
+    """The data's targets are the centred true rewards; both networks fit and play (tiny sizes)."""
+    import torch
+
+    states, masks, targets = ablation._regression_data(1, seed=0)
+    assert states["obs"].shape[0] == states["users"].shape[0] == masks.shape[0] == targets.shape[0] == 540
+    assert np.allclose((targets * masks).sum(axis=1), 0.0, atol=1e-4)  # centred over the valid actions
+    assert np.all(targets[masks == 0] == 0)
+    x = {k: torch.as_tensor(v[:4]) for k, v in states.items()}
+    for encoder in ablation.ENCODERS:
+        net = ablation._regression_net(encoder, x, targets.shape[1])
+        assert net(x).shape == (4, targets.shape[1])
+    with pytest.raises(ValueError, match="encoder='cnn'"):
+        ablation._regression_net("cnn", x, targets.shape[1])
