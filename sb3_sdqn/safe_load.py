@@ -4,10 +4,10 @@ Why: SB3's ``load`` cloudpickles every field of the zip's ``data`` entry that JS
 (policy class, spaces, schedules, ...). Unpickling runs whatever callable the file names, so opening
 a stranger's zip with ``MaskedSharedDQN.load(path)`` can run a stranger's code.
 
-How: :func:`load_safe` reads the zip's ``data`` with :mod:`json`, rebuilds each pickled field from
-the JSON attributes SB3 writes next to the pickle, and hands the rebuilt values to SB3's own
-``load`` as ``custom_objects``. SB3 never unpickles a field named in ``custom_objects`` and loads
-weights with ``torch.load(weights_only=True)``, so the rest is SB3's loading, unchanged.
+How: :func:`load_safe` reads ``data`` with :mod:`json`, rebuilds each pickled field from the JSON
+attributes SB3 writes next to the pickle, and hands the rebuilt values to SB3's own ``load`` as
+``custom_objects``. SB3 never unpickles a field named in ``custom_objects`` and loads weights with
+``torch.load(weights_only=True)``, so the rest is SB3's loading, unchanged.
 
 Guarantees:
 
@@ -21,24 +21,14 @@ Guarantees:
   unknown pickled field, a class not registered (:mod:`sb3_sdqn.registry`), a data key that would
   shadow a method or that SB3 never saves (``env``: SB3's ``load`` would ``gym.make`` it), spaces
   unlike ``env``'s, weights that do not fit the rebuilt policy.
-- Reprs in the JSON (spaces, schedules) are read by a small data-only reader whose calls reach only
-  the space and schedule constructors listed in :data:`_SPACES` and :data:`_SCHEDULES`.
+- Reprs in the JSON (spaces, schedules) are parsed by :func:`ast.parse`, never evaluated: a walk
+  accepts literals and calls only to the constructors listed in :data:`_SPACES` and :data:`_SCHEDULES`.
 
-==========================================  ====================================================
-pickled field                               rebuilt from
-==========================================  ====================================================
-``policy_class``, ``*_buffer_class``        ``__module__`` + the class name in its method reprs,
-                                            looked up in the registry
-``observation_space``, ``action_space``     their JSON attributes and reprs (``Dict``, ``Box``,
-                                            ``Discrete``, ``MultiBinary``, ``MultiDiscrete``)
-``learning_rate``, ``clip_range``, ...      constant / linear schedules from their JSON numbers
-``policy_kwargs``                           JSON values; ``<class '...'>`` strings via the registry
-                                            (activations, extractors, optimizers)
-``train_freq``                              ``train_freq_json`` (written by ``MaskedSharedDQN``),
-                                            a ``train_freq=`` argument, or DQN's default (warns)
-``lr_schedule``, ``exploration_schedule``   reset (None): ``_setup_model`` rebuilds them
-``_last_obs``, ``ep_info_buffer``, ...      reset (None): ``learn`` rebuilds them
-==========================================  ====================================================
+Rebuilt: ``policy_class``, ``*_buffer_class`` and classes in ``policy_kwargs`` (looked up in the
+registry by name), the spaces (``Dict``, ``Box``, ``Discrete``, ``MultiBinary``, ``MultiDiscrete``),
+constant / linear schedules, ``train_freq`` (from ``train_freq_json``, written by ``MaskedSharedDQN``,
+a ``train_freq=`` argument, or DQN's default, with a warning). Reset to None, as ``_setup_model`` and
+``learn`` rebuild them: ``lr_schedule``, ``exploration_schedule``, ``_last_obs``, ``ep_info_buffer``, ...
 
 Algorithms: those registered with :func:`sb3_sdqn.registry.register_safe` (``MaskedSharedDQN``,
 ``IndependentDQN``, ``MaskedObsPPO`` register themselves) and, registered here, SB3's ``DQN`` and
@@ -47,6 +37,7 @@ Algorithms: those registered with :func:`sb3_sdqn.registry.register_safe` (``Mas
 
 from __future__ import annotations
 
+import ast
 import inspect
 import io
 import json
@@ -94,12 +85,8 @@ register_safe(
 )
 register_safe(
     buffers=(
-        buffers.ReplayBuffer,
-        buffers.DictReplayBuffer,
-        buffers.RolloutBuffer,
-        buffers.DictRolloutBuffer,
-        maskable_buffers.MaskableRolloutBuffer,
-        maskable_buffers.MaskableDictRolloutBuffer,
+        *(buffers.ReplayBuffer, buffers.DictReplayBuffer, buffers.RolloutBuffer, buffers.DictRolloutBuffer),
+        *(maskable_buffers.MaskableRolloutBuffer, maskable_buffers.MaskableDictRolloutBuffer),
     ),
     kwarg_classes=(
         *(nn.ReLU, nn.Tanh, nn.ELU, nn.LeakyReLU, nn.SiLU, nn.GELU, nn.Sigmoid, nn.SELU, nn.Softplus),
@@ -114,16 +101,18 @@ _CLASS_TYPES = ("<class 'abc.ABCMeta'>", "<class 'type'>")
 _SCHEDULE_TYPES = {
     f"<class '{module}.{name}'>": name
     for module, name in (
-        ("stable_baselines3.common.utils", "FloatSchedule"),
-        ("stable_baselines3.common.utils", "ConstantSchedule"),
-        ("stable_baselines3.common.utils", "LinearSchedule"),
+        *(
+            ("stable_baselines3.common.utils", n)
+            for n in ("FloatSchedule", "ConstantSchedule", "LinearSchedule")
+        ),
         ("rl_zoo3.utils", "SimpleLinearSchedule"),
     )
 }
+_OBS_TYPES = ("<class 'collections.OrderedDict'>", "<class 'dict'>", "<class 'numpy.ndarray'>")
 # Pickled fields the model resets (``learn``) or rebuilds (``_setup_model``): None, never decoded.
 _RESET: dict[str, tuple[str, ...]] = {
-    "_last_obs": ("<class 'collections.OrderedDict'>", "<class 'dict'>", "<class 'numpy.ndarray'>"),
-    "_last_original_obs": ("<class 'collections.OrderedDict'>", "<class 'dict'>", "<class 'numpy.ndarray'>"),
+    "_last_obs": _OBS_TYPES,
+    "_last_original_obs": _OBS_TYPES,
     "_last_episode_starts": ("<class 'numpy.ndarray'>",),
     "ep_info_buffer": ("<class 'collections.deque'>",),
     "ep_success_buffer": ("<class 'collections.deque'>",),
@@ -141,6 +130,7 @@ _MAX_DATA_BYTES = 64 * 2**20  # the JSON of a normal zip is a few kB
 # to the constructor, which gym.make()s a string (and imports the module of a "module:Env" id).
 _NEVER_SAVED = {"env", "device", "policy", "replay_buffer", "rollout_buffer", "_vec_normalize_env"}
 _NEVER_SAVED |= {"_episode_storage", "_logger", "_custom_logger", "q_net", "q_net_target"}
+_ZIP_ERRORS = (zipfile.BadZipFile, zlib.error, OSError, EOFError, ValueError, NotImplementedError)
 
 
 class SafeLoadError(ValueError):
@@ -188,8 +178,7 @@ def load_safe(
     objects = dict(custom_objects or {})
     policy_class = objects.get("policy_class") or _named_class(path, "policy_class", data, POLICY_CLASSES)
     algo_class = _algorithm(path, algo_class, policy_class)
-    objects = {**_rebuild_fields(path, data, kwargs, skip=objects), **objects}
-    objects["policy_class"] = policy_class
+    objects = {**_rebuild_fields(path, data, kwargs, skip=objects), **objects, "policy_class": policy_class}
     _check_keys(path, data, algo_class)
     unread = sorted(k for k, v in data.items() if _is_pickled(v) and k not in objects)
     if unread:  # cannot happen (each pickled field is rebuilt or refused above): the guarantee, checked
@@ -199,11 +188,20 @@ def load_safe(
         env = algo_class._wrap_env(env, verbose if isinstance(verbose, int) else 0)
         for key in ("action_space", "observation_space"):
             if objects[key] != (env_space := getattr(env, key)):
-                raise SafeLoadError(
-                    f"{path}: the model was trained for {key.replace('_', ' ')} {_describe(objects[key])}, "
-                    f"but the env's is {env_space}; use a model trained on this env configuration"
-                )
-    return _sb3_load(path, raw, algo_class, env, device, objects, kwargs)
+                raise _mismatch(path, key, _describe(objects[key]), env_space)
+    load = BaseAlgorithm.load.__func__  # type: ignore[attr-defined]  # not a subclass's override (safe=)
+    try:
+        return load(algo_class, io.BytesIO(raw), env=env, device=device, custom_objects=objects, **kwargs)
+    except (TypeError, ValueError, KeyError, AttributeError, IndexError, AssertionError, RuntimeError) as e:
+        if _raised_in(e, "set_parameters"):
+            raise SafeLoadError(
+                f"{path}: the weights do not fit the rebuilt {policy_class.__name__} "
+                f"(another network size or env?): {_first_line(e)}"
+            ) from None
+        raise SafeLoadError(
+            f"{path}: could not rebuild {algo_class.__name__} from the zip's data and the load "
+            f"arguments: {_first_line(e)}"
+        ) from None
 
 
 def check_action_space(path: str | os.PathLike, action_space: spaces.Space) -> None:
@@ -211,14 +209,9 @@ def check_action_space(path: str | os.PathLike, action_space: spaces.Space) -> N
 
     Reads only the zip's JSON (no weights, nothing unpickled): a cheap check before a long run.
     """
-    with _open_zip(path, _read_bytes(path)) as archive:
-        data = _read_data(path, archive)
-    saved = _space(path, "action_space", data.get("action_space"))
-    if saved != action_space:
-        raise SafeLoadError(
-            f"{path}: the model was trained for action space {saved}, but the env's is {action_space}; "
-            "use a model trained on this env configuration"
-        )
+    data = _read_archive(path, _read_bytes(path))[0]
+    if (saved := _space(path, "action_space", data.get("action_space"))) != action_space:
+        raise _mismatch(path, "action_space", saved, action_space)
 
 
 def read_zip(
@@ -231,6 +224,13 @@ def read_zip(
     :raises SafeLoadError: on anything that is not a complete SB3 zip of plain tensors.
     """
     return _read_archive(path, _read_bytes(path), get_device(device))
+
+
+def _mismatch(path: Any, key: str, saved: Any, env_space: Any) -> SafeLoadError:
+    return SafeLoadError(
+        f"{path}: the model was trained for {key.replace('_', ' ')} {saved}, but the env's is "
+        f"{env_space}; use a model trained on this env configuration"
+    )
 
 
 # ---------------------------------------------------------------------- reading the zip
@@ -248,13 +248,6 @@ def _read_bytes(path: Any) -> bytes:
         raise SafeLoadError(f"{path}: cannot read it: {e}") from None
 
 
-def _open_zip(path: Any, raw: bytes) -> zipfile.ZipFile:
-    try:
-        return zipfile.ZipFile(io.BytesIO(raw))
-    except (zipfile.BadZipFile, OSError, EOFError, ValueError) as e:
-        raise SafeLoadError(f"{path}: not a readable zip (truncated or corrupt?): {e}") from None
-
-
 def _read_member(path: Any, archive: zipfile.ZipFile, name: str) -> bytes:
     try:
         if name == "data" and archive.getinfo(name).file_size > _MAX_DATA_BYTES:
@@ -262,28 +255,32 @@ def _read_member(path: Any, archive: zipfile.ZipFile, name: str) -> bytes:
         return archive.read(name)
     except KeyError:
         raise SafeLoadError(f"{path}: no '{name}' entry (truncated, or not an SB3 model zip)") from None
-    except (zipfile.BadZipFile, zlib.error, OSError, EOFError, ValueError, NotImplementedError) as e:
+    except _ZIP_ERRORS as e:
         raise SafeLoadError(f"{path}: entry '{name}' is unreadable (truncated or corrupt?): {e}") from None
 
 
-def _read_data(path: Any, archive: zipfile.ZipFile) -> dict[str, Any]:
+def _read_archive(path: Any, raw: bytes, device: th.device | None = None) -> tuple[dict, dict, dict | None]:
+    """``(data, params, pytorch_variables)`` of the zip's bytes; with no ``device``, only ``data``."""
     try:
-        data = json.loads(_read_member(path, archive, "data").decode("utf-8"))
-    except (UnicodeDecodeError, json.JSONDecodeError) as e:
-        raise SafeLoadError(f"{path}: the 'data' entry is not valid JSON: {e}") from None
-    if not isinstance(data, dict):
-        raise SafeLoadError(f"{path}: the 'data' entry is a JSON {type(data).__name__}, expected an object")
-    return data
-
-
-def _read_archive(path: Any, raw: bytes, device: th.device | str) -> tuple[dict, dict, dict | None]:
-    with _open_zip(path, raw) as archive:
-        data = _read_data(path, archive)
-        names = archive.namelist()
-        if "policy.pth" not in names:
-            raise SafeLoadError(f"{path}: no policy.pth (the weights) in the zip; members: {names}")
+        archive = zipfile.ZipFile(io.BytesIO(raw))
+    except (zipfile.BadZipFile, OSError, EOFError, ValueError) as e:
+        raise SafeLoadError(f"{path}: not a readable zip (truncated or corrupt?): {e}") from None
+    with archive:
+        try:
+            data = json.loads(_read_member(path, archive, "data").decode("utf-8"))
+        except (UnicodeDecodeError, json.JSONDecodeError) as e:
+            raise SafeLoadError(f"{path}: the 'data' entry is not valid JSON: {e}") from None
+        if not isinstance(data, dict):
+            raise SafeLoadError(
+                f"{path}: the 'data' entry is a JSON {type(data).__name__}, expected an object"
+            )
         params: dict[str, Any] = {}
         pytorch_variables = None
+        names = archive.namelist()
+        if device is None:
+            return data, params, pytorch_variables
+        if "policy.pth" not in names:
+            raise SafeLoadError(f"{path}: no policy.pth (the weights) in the zip; members: {names}")
         for name in (n for n in names if n.endswith(".pth")):
             member = _read_member(path, archive, name)
             try:
@@ -450,36 +447,6 @@ def _check_keys(path: Any, data: Mapping[str, Any], algo_class: type) -> None:
         )
 
 
-# ---------------------------------------------------------------------- SB3's load
-def _sb3_load(
-    path: Any,
-    raw: bytes,
-    algo_class: type[BaseAlgorithm],
-    env: Any,
-    device: th.device | str,
-    objects: dict[str, Any],
-    kwargs: Mapping[str, Any],
-) -> BaseAlgorithm:
-    """SB3's ``BaseAlgorithm.load`` on the checked bytes, its errors turned into :class:`SafeLoadError`.
-
-    The base class's ``load``, not ``algo_class.load``: a subclass's override (``MaskedSharedDQN``'s
-    ``safe=`` switch) must not run again.
-    """
-    load = BaseAlgorithm.load.__func__  # type: ignore[attr-defined]
-    try:
-        return load(algo_class, io.BytesIO(raw), env=env, device=device, custom_objects=objects, **kwargs)
-    except (TypeError, ValueError, KeyError, AttributeError, IndexError, AssertionError, RuntimeError) as e:
-        if _raised_in(e, "set_parameters"):
-            raise SafeLoadError(
-                f"{path}: the weights do not fit the rebuilt {objects['policy_class'].__name__} "
-                f"(another network size or env?): {_first_line(e)}"
-            ) from None
-        raise SafeLoadError(
-            f"{path}: could not rebuild {algo_class.__name__} from the zip's data and the load "
-            f"arguments: {_first_line(e)}"
-        ) from None
-
-
 def _raised_in(error: BaseException | None, function: str) -> bool:
     """True if ``error`` (or an error it was raised while handling) passed through ``function``."""
     while error is not None:
@@ -532,16 +499,14 @@ def _dict(inner: Any) -> spaces.Dict:
     return spaces.Dict(inner)
 
 
-def _multi_discrete(nvec: Any) -> spaces.MultiDiscrete:
-    return spaces.MultiDiscrete(np.asarray([_count(n) for n in np.ravel(nvec)]).reshape(np.shape(nvec)))
-
-
 _SPACES: dict[str, Callable[..., Any]] = {
     "Box": _box,
     "Dict": _dict,
     "Discrete": lambda n, start=0: spaces.Discrete(_count(n), start=int(start)),
     "MultiBinary": lambda n: spaces.MultiBinary(_count(n) if isinstance(n, int) else [_count(i) for i in n]),
-    "MultiDiscrete": _multi_discrete,
+    "MultiDiscrete": lambda nvec: spaces.MultiDiscrete(
+        np.asarray([_count(n) for n in np.ravel(nvec)]).reshape(np.shape(nvec))
+    ),
 }
 # The call SB3's JSON attributes of each pickled space describe (attacker text: only parsed, below).
 _SPACE_TEXT: dict[str, Callable[[Mapping[str, Any]], str]] = {
@@ -613,11 +578,10 @@ def _schedule(path: Any, key: str, field: Mapping[str, Any]) -> Callable[[float]
 
 
 # ---------------------------------------------------------------------- a data-only repr reader
-_TOKEN = re.compile(
-    r"\s*(?:(?P<number>[+-]?(?:\d+\.?\d*(?:[eE][+-]?\d+)?|\.\d+(?:[eE][+-]?\d+)?|inf|nan)(?![\w.]))"
-    r"|(?P<string>'[^'\\]*'|\"[^\"\\]*\")|(?P<name>[A-Za-z_]\w*)|(?P<dots>\.\.\.)|(?P<punct>[()\[\]{},:=]))"
-)
-_CONSTANTS = {"True": True, "False": False, "None": None}
+# numpy prints arrays without commas ("[-4.8 -inf]", "[[1 2]\n [3 4]]"): a gap between two values
+# becomes a comma (quoted strings are kept as they are), then the text is Python syntax for ast.parse.
+_GAP = re.compile(r"('[^'\\]*'|\"[^\"\\]*\")|(?<=[\w.\]])\s+(?=[-+\w.\[])")
+_NAMES = {"inf": float("inf"), "nan": float("nan")}
 _MAX_TEXT = 2**20
 
 
@@ -634,109 +598,44 @@ def _call(path: Any, key: str, builders: Mapping[str, Callable], name: str, args
 def _evaluate(path: Any, key: str, text: Any, builders: Mapping[str, Callable[..., Any]]) -> Any:
     """Read a repr SB3 wrote (space and schedule reprs, numpy array strings) into values.
 
-    Data only: numbers, strings, bare names (dtypes), lists (comma or space separated), tuples,
-    dicts and ``Name(args, k=v)`` / ``Dict('k': v)`` calls, which run ``builders[Name]`` and nothing
-    else. Nothing is evaluated by Python or imported.
+    Data only: the text is parsed (:func:`ast.parse`), never evaluated, and :func:`_walk` accepts
+    numbers (``inf``, ``nan``), strings, dtype names, tuples, lists, dicts and ``Name(args, k=v)``
+    calls, which run ``builders[Name]`` and nothing else.
     """
     if not isinstance(text, str) or len(text) > _MAX_TEXT:
         raise SafeLoadError(f"{path}: {key}: expected a text description under {_MAX_TEXT} characters")
-    reader = _Reader(path, key, text.rstrip(), builders)
+    call = lambda name, args, kw: _call(path, key, builders, name, args, kw)  # noqa: E731
     try:
-        result = reader.value()
-    except RecursionError:
-        raise reader.fail("nested too deeply") from None
-    if reader.peek()[0] != "end":
-        raise reader.fail("trailing text")
-    return result
+        return _walk(ast.parse(_GAP.sub(lambda m: m.group(1) or ",", text.strip()), mode="eval").body, call)
+    except SafeLoadError:
+        raise
+    except (SyntaxError, ValueError, RecursionError, MemoryError) as e:
+        why = "nested too deeply" if isinstance(e, RecursionError | MemoryError) else _first_line(e)
+        raise SafeLoadError(f"{path}: {key}: cannot read {text[:200]!r}: {why}") from None
 
 
-class _Reader:
-    """The recursive-descent reader behind :func:`_evaluate`."""
-
-    def __init__(self, path: Any, key: str, text: str, builders: Mapping[str, Callable[..., Any]]) -> None:
-        self.path, self.key, self.text, self.builders = path, key, text, builders
-        self.tokens: list[tuple[str, str]] = []
-        pos = 0
-        while pos < len(text):
-            m = _TOKEN.match(text, pos)
-            if m is None or m.lastgroup is None:
-                raise SafeLoadError(f"{path}: {key}: cannot read {text[:200]!r} at position {pos}")
-            self.tokens.append((m.lastgroup, m.group(m.lastgroup)))
-            pos = m.end()
-        self.tokens.append(("end", ""))
-        self.at = 0
-
-    def fail(self, why: str) -> SafeLoadError:
-        where = f"{self.path}: {self.key}: cannot read {self.text[:200]!r}"
-        return SafeLoadError(f"{where}: {why} at token {self.at}")
-
-    def peek(self, ahead: int = 0) -> tuple[str, str]:
-        return self.tokens[min(self.at + ahead, len(self.tokens) - 1)]
-
-    def take(self, expected: str | None = None) -> tuple[str, str]:
-        token = self.peek()
-        if token[0] == "end" or (expected is not None and token[1] != expected):
-            raise self.fail(f"expected {expected or 'more'}")
-        self.at += 1
-        return token
-
-    def value(self) -> Any:
-        kind, word = self.take()
-        if kind == "number":
-            return int(word) if re.fullmatch(r"[+-]?\d+", word) else float(word)
-        if kind == "string":
-            return word[1:-1]
-        if kind == "dots":
+def _walk(node: ast.AST, call: Callable[[str, list, dict], Any]) -> Any:
+    """The value of a parsed repr; ``call`` (a builder) is the only code it reaches."""
+    match node:
+        case ast.Constant(value=value) if value is Ellipsis:
             return _TRUNCATED
-        if kind == "name":
-            return self.call(word) if self.peek()[1] == "(" else _CONSTANTS.get(word, word)
-        if word == "(":
-            return tuple(self.items(")", commas=True))
-        if word == "[":
-            out = self.items("]", commas=False)
+        case ast.Constant(value=int() | float() | str() | None as value):
+            return value
+        case ast.UnaryOp(op=ast.USub() | ast.UAdd() as op, operand=operand):
+            if isinstance(value := _walk(operand, call), bool) or not isinstance(value, int | float):
+                raise ValueError("a sign before a non-number")
+            return -value if isinstance(op, ast.USub) else value
+        case ast.Name(id=name) if name in _NAMES or name in _DTYPES:
+            return _NAMES.get(name, name)
+        case ast.Tuple(elts=items):
+            return tuple(_walk(i, call) for i in items)
+        case ast.List(elts=items):
+            out = [_walk(i, call) for i in items]
             return _TRUNCATED if any(i is _TRUNCATED for i in out) else out
-        if word == "{":
-            return self.pairs("}")
-        raise self.fail(f"unexpected {word!r}")
-
-    def items(self, close: str, commas: bool) -> list[Any]:
-        """A tuple's items, or a list's (numpy prints arrays without commas)."""
-        out = []
-        while self.peek()[1] != close:
-            out.append(self.value())
-            if self.peek()[1] == ",":
-                self.take(",")
-            elif commas and self.peek()[1] != close:
-                raise self.fail(f"expected ',' or {close!r}")
-        self.take(close)
-        return out
-
-    def pairs(self, close: str) -> dict[str, Any]:
-        out = {}
-        while self.peek()[1] != close:
-            kind, quoted = self.take()
-            if kind != "string":
-                raise self.fail("expected a quoted key")
-            self.take(":")
-            out[quoted[1:-1]] = self.value()
-            if self.peek()[1] == ",":
-                self.take(",")
-        self.take(close)
-        return out
-
-    def call(self, name: str) -> Any:
-        self.take("(")
-        if name == "Dict" and self.peek()[0] == "string":  # gymnasium's Dict('k': space, ...)
-            return _call(self.path, self.key, self.builders, name, [self.pairs(")")], {})
-        args, kw = [], {}
-        while self.peek()[1] != ")":
-            if self.peek()[0] == "name" and self.peek(1)[1] == "=":
-                name_token = self.take()[1]
-                self.take("=")
-                kw[name_token] = self.value()
-            else:
-                args.append(self.value())
-            if self.peek()[1] != ")":
-                self.take(",")
-        self.take(")")
-        return _call(self.path, self.key, self.builders, name, args, kw)
+        case ast.Dict(keys=keys, values=values) if all(isinstance(k, ast.Constant) for k in keys):
+            return {_walk(k, call): _walk(v, call) for k, v in zip(keys, values, strict=True)}
+        case ast.Call(func=ast.Name(id=name), args=args, keywords=kws) if all(k.arg for k in kws):
+            if any(isinstance(a, ast.Starred) for a in args):
+                raise ValueError("a starred argument")
+            return call(name, [_walk(a, call) for a in args], {k.arg: _walk(k.value, call) for k in kws})
+    raise ValueError(f"unexpected {type(node).__name__}")
