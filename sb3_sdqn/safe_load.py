@@ -1,38 +1,27 @@
 """Load an SB3 model zip without unpickling anything: the safe way to open a model you did not train.
 
-Why: SB3's ``load`` cloudpickles every field of the zip's ``data`` entry that JSON cannot hold
-(policy class, spaces, schedules, ...). Unpickling runs whatever callable the file names, so opening
-a stranger's zip with ``MaskedSharedDQN.load(path)`` can run a stranger's code.
-
-How: :func:`load_safe` reads ``data`` with :mod:`json`, rebuilds each pickled field from the JSON
-attributes SB3 writes next to the pickle, and hands the rebuilt values to SB3's own ``load`` as
-``custom_objects``. SB3 never unpickles a field named in ``custom_objects`` and loads weights with
-``torch.load(weights_only=True)``, so the rest is SB3's loading, unchanged.
-
-Guarantees:
+SB3's ``load`` cloudpickles every ``data`` field JSON cannot hold (policy class, spaces, schedules,
+...), and unpickling runs whatever callable the file names. :func:`load_safe` rebuilds each pickled
+field from the JSON attributes SB3 writes next to the pickle and hands the rebuilt values to SB3's
+own ``load`` as ``custom_objects``, which SB3 never unpickles. Guarantees:
 
 - No ``:serialized:`` pickle in ``data`` is ever decoded: every pickled field is rebuilt (or
   reset) from its JSON attributes or refused, and the loader checks that each one is in
   ``custom_objects`` before SB3 reads the file. SB3 reads the very bytes that were checked.
 - Weights (``*.pth``) are read with ``torch.load(weights_only=True)``; only ``policy`` and
-  ``policy.optimizer`` state dicts are accepted, and no ``pytorch_variables`` (the allow-listed
-  algorithms save none; SB3 would ``setattr`` them by name).
+  ``policy.optimizer`` state dicts are accepted, and no ``pytorch_variables`` (SB3 would
+  ``setattr`` them by name).
 - Anything outside the allow-list is refused with :class:`SafeLoadError` naming the field: an
   unknown pickled field, a class not registered (:mod:`sb3_sdqn.registry`), a data key that would
   shadow a method or that SB3 never saves (``env``: SB3's ``load`` would ``gym.make`` it), spaces
   unlike ``env``'s, weights that do not fit the rebuilt policy.
-- Reprs in the JSON (spaces, schedules) are parsed by :func:`ast.parse`, never evaluated: a walk
-  accepts literals and calls only to the constructors listed in :data:`_SPACES` and :data:`_SCHEDULES`.
+- Reprs in the JSON (spaces, schedules) are parsed with :func:`ast.parse`, never evaluated: the walk
+  accepts literals and calls to the constructors in :data:`_SPACES` and :data:`_SCHEDULES` only.
 
-Rebuilt: ``policy_class``, ``*_buffer_class`` and classes in ``policy_kwargs`` (looked up in the
-registry by name), the spaces (``Dict``, ``Box``, ``Discrete``, ``MultiBinary``, ``MultiDiscrete``),
-constant / linear schedules, ``train_freq`` (from ``train_freq_json``, written by ``MaskedSharedDQN``,
-a ``train_freq=`` argument, or DQN's default, with a warning). Reset to None, as ``_setup_model`` and
-``learn`` rebuild them: ``lr_schedule``, ``exploration_schedule``, ``_last_obs``, ``ep_info_buffer``, ...
-
-Algorithms: those registered with :func:`sb3_sdqn.registry.register_safe` (``MaskedSharedDQN``,
-``IndependentDQN``, ``MaskedObsPPO`` register themselves) and, registered here, SB3's ``DQN`` and
-``PPO`` and sb3-contrib's ``MaskablePPO``.
+Classes are looked up by name in the registry: the project's algorithms register themselves, and
+SB3's ``DQN``, ``PPO`` and sb3-contrib's ``MaskablePPO`` are registered here. ``train_freq`` comes
+from ``train_freq_json`` (written by ``MaskedSharedDQN``), a ``train_freq=`` argument or DQN's
+default (warns); ``lr_schedule``, ``_last_obs``, ``ep_info_buffer``, ... are reset to None.
 """
 
 from __future__ import annotations
@@ -43,6 +32,7 @@ import io
 import json
 import os
 import re
+import traceback
 import warnings
 import zipfile
 import zlib
@@ -54,8 +44,8 @@ import numpy as np
 import torch as th
 from gymnasium import spaces
 from sb3_contrib import MaskablePPO
-from sb3_contrib.common.maskable import buffers as maskable_buffers
-from sb3_contrib.common.maskable import policies as maskable_policies
+from sb3_contrib.common.maskable import buffers as mbuffers
+from sb3_contrib.common.maskable import policies as mpolicies
 from stable_baselines3 import DQN, PPO
 from stable_baselines3.common import buffers, policies, torch_layers
 from stable_baselines3.common.base_class import BaseAlgorithm
@@ -63,30 +53,20 @@ from stable_baselines3.common.utils import ConstantSchedule, FloatSchedule, Line
 from stable_baselines3.dqn import policies as dqn_policies
 from torch import nn
 
-from sb3_sdqn.registry import (
-    ALGORITHMS,
-    BUFFER_CLASSES,
-    DEFAULT_ALGORITHM,
-    KWARG_CLASSES,
-    POLICY_CLASSES,
-    register_safe,
-)
+from sb3_sdqn import registry
+from sb3_sdqn.registry import ALGORITHMS, register_safe
 
 __all__ = ["ALGORITHMS", "SafeLoadError", "check_action_space", "load_safe", "read_zip"]
 
 register_safe(DQN, policies=(dqn_policies.DQNPolicy, dqn_policies.MultiInputPolicy))
 register_safe(PPO, policies=(policies.ActorCriticPolicy, policies.MultiInputActorCriticPolicy))
 register_safe(
-    MaskablePPO,
-    policies=(
-        maskable_policies.MaskableActorCriticPolicy,
-        maskable_policies.MaskableMultiInputActorCriticPolicy,
-    ),
+    MaskablePPO, policies=(mpolicies.MaskableActorCriticPolicy, mpolicies.MaskableMultiInputActorCriticPolicy)
 )
 register_safe(
     buffers=(
         *(buffers.ReplayBuffer, buffers.DictReplayBuffer, buffers.RolloutBuffer, buffers.DictRolloutBuffer),
-        *(maskable_buffers.MaskableRolloutBuffer, maskable_buffers.MaskableDictRolloutBuffer),
+        *(mbuffers.MaskableRolloutBuffer, mbuffers.MaskableDictRolloutBuffer),
     ),
     kwarg_classes=(
         *(nn.ReLU, nn.Tanh, nn.ELU, nn.LeakyReLU, nn.SiLU, nn.GELU, nn.Sigmoid, nn.SELU, nn.Softplus),
@@ -99,26 +79,15 @@ TYPE, SERIALIZED = ":type:", ":serialized:"
 _STATE_DICTS = {"policy", "policy.optimizer"}  # _get_torch_save_params() of every allow-listed algorithm
 _CLASS_TYPES = ("<class 'abc.ABCMeta'>", "<class 'type'>")
 _SCHEDULE_TYPES = {
-    f"<class '{module}.{name}'>": name
-    for module, name in (
-        *(
-            ("stable_baselines3.common.utils", n)
-            for n in ("FloatSchedule", "ConstantSchedule", "LinearSchedule")
-        ),
-        ("rl_zoo3.utils", "SimpleLinearSchedule"),
-    )
+    f"<class 'stable_baselines3.common.utils.{n}'>": n for n in ("FloatSchedule", "ConstantSchedule")
 }
-_OBS_TYPES = ("<class 'collections.OrderedDict'>", "<class 'dict'>", "<class 'numpy.ndarray'>")
+_SCHEDULE_TYPES |= {"<class 'stable_baselines3.common.utils.LinearSchedule'>": "LinearSchedule"}
+_SCHEDULE_TYPES |= {"<class 'rl_zoo3.utils.SimpleLinearSchedule'>": "SimpleLinearSchedule"}
+_OBS, _ARRAY = ("<class 'collections.OrderedDict'>", "<class 'dict'>"), ("<class 'numpy.ndarray'>",)
 # Pickled fields the model resets (``learn``) or rebuilds (``_setup_model``): None, never decoded.
-_RESET: dict[str, tuple[str, ...]] = {
-    "_last_obs": _OBS_TYPES,
-    "_last_original_obs": _OBS_TYPES,
-    "_last_episode_starts": ("<class 'numpy.ndarray'>",),
-    "ep_info_buffer": ("<class 'collections.deque'>",),
-    "ep_success_buffer": ("<class 'collections.deque'>",),
-    "lr_schedule": tuple(_SCHEDULE_TYPES),
-    "exploration_schedule": tuple(_SCHEDULE_TYPES),
-}
+_RESET = dict.fromkeys(("_last_obs", "_last_original_obs"), _OBS + _ARRAY) | {"_last_episode_starts": _ARRAY}
+_RESET |= dict.fromkeys(("ep_info_buffer", "ep_success_buffer"), ("<class 'collections.deque'>",))
+_RESET |= dict.fromkeys(("lr_schedule", "exploration_schedule"), tuple(_SCHEDULE_TYPES))
 _SCHEDULE_FIELDS = ("learning_rate", "clip_range", "clip_range_vf", "ent_coef")
 _BUFFER_FIELDS = ("replay_buffer_class", "rollout_buffer_class")
 _TRAIN_FREQ_TYPE = "<class 'stable_baselines3.common.type_aliases.TrainFreq'>"
@@ -130,7 +99,7 @@ _MAX_DATA_BYTES = 64 * 2**20  # the JSON of a normal zip is a few kB
 # to the constructor, which gym.make()s a string (and imports the module of a "module:Env" id).
 _NEVER_SAVED = {"env", "device", "policy", "replay_buffer", "rollout_buffer", "_vec_normalize_env"}
 _NEVER_SAVED |= {"_episode_storage", "_logger", "_custom_logger", "q_net", "q_net_target"}
-_ZIP_ERRORS = (zipfile.BadZipFile, zlib.error, OSError, EOFError, ValueError, NotImplementedError)
+_LOAD_ERRORS = (TypeError, ValueError, KeyError, AttributeError, IndexError, AssertionError, RuntimeError)
 
 
 class SafeLoadError(ValueError):
@@ -149,40 +118,35 @@ def load_safe(
     """SB3's ``algo_class.load(path, env=env, device=device, **kwargs)`` with nothing unpickled.
 
     Same result as SB3's ``load`` for the zips it accepts, except that the episode-statistics
-    buffers start empty and ``_last_obs`` is reset, and a DQN zip without ``train_freq_json`` (not
-    written by ``MaskedSharedDQN``) gets DQN's default ``train_freq`` unless ``train_freq=`` is
-    passed (with a warning). A ``Box`` whose bounds numpy printed truncated (``...``, over 1000
-    distinct values) cannot be rebuilt and is refused.
+    buffers start empty, ``_last_obs`` is reset, and a DQN zip without ``train_freq_json`` gets
+    DQN's default ``train_freq`` (warns) unless ``train_freq=`` is passed. ``algo_class``: an
+    allow-listed algorithm or a subclass; ``None``: the registered default for the zip's policy.
+    ``env``: its spaces must match the zip's. ``custom_objects`` (trusted) and ``kwargs`` as in SB3.
 
-    :param path: the model zip (a path or an open binary file).
-    :param algo_class: the algorithm to build (an allow-listed class or a subclass); ``None``: the
-        registered default for the zip's policy class.
-    :param env: the env to run the model on (its spaces must match the zip's), or None for predict only.
-    :param device: torch device of the rebuilt model.
-    :param custom_objects: values that replace zip fields of the same name (trusted: they come from
-        the caller), as in SB3's ``load``.
-    :param kwargs: attributes set on the model after loading, as in SB3's ``load``.
     :raises SafeLoadError: (a ``ValueError``) when the file is unreadable, truncated or corrupt,
         holds a pickled field that is not on the allow-list, names a class not on it, has spaces
-        unlike ``env``'s, or its weights do not fit the rebuilt policy.
+        unlike ``env``'s, or its weights do not fit the rebuilt policy (or a ``Box`` numpy truncated).
     """
-    device = get_device(device)
-    raw = _read_bytes(path)
-    data, params, pytorch_variables = _read_archive(path, raw, device)
+    raw, data, params, pytorch_variables = _read_archive(path, device := get_device(device))
     variables = sorted(pytorch_variables or {})
     if set(params) - _STATE_DICTS or "policy" not in params or variables:
+        why = f"expected the state dicts {sorted(_STATE_DICTS)} and no variables"
         raise SafeLoadError(
-            f"{path}: refusing weights {sorted(params)} and pytorch variables {variables}: "
-            f"expected the state dicts {sorted(_STATE_DICTS)} and no variables"
+            f"{path}: refusing weights {sorted(params)} and pytorch variables {variables}: {why}"
         )
     objects = dict(custom_objects or {})
-    policy_class = objects.get("policy_class") or _named_class(path, "policy_class", data, POLICY_CLASSES)
+    policy_class = objects.get("policy_class") or _named_class(
+        path, "policy_class", data, registry.POLICY_CLASSES
+    )
     algo_class = _algorithm(path, algo_class, policy_class)
     objects = {**_rebuild_fields(path, data, kwargs, skip=objects), **objects, "policy_class": policy_class}
-    _check_keys(path, data, algo_class)
-    unread = sorted(k for k, v in data.items() if _is_pickled(v) and k not in objects)
-    if unread:  # cannot happen (each pickled field is rebuilt or refused above): the guarantee, checked
-        raise SafeLoadError(f"{path}: refusing pickled fields {unread}")
+    # keys SB3 would set on the model over a method or class attribute, and those SB3 never saves
+    bad = (k for k in data if not k.isidentifier() or k.startswith("__") or hasattr(algo_class, k))
+    if bad := sorted({*bad, *(_NEVER_SAVED & data.keys())}):
+        why = f"they would replace methods of {algo_class.__name__} or are never saved by SB3"
+        raise SafeLoadError(f"{path}: refusing data keys {bad}: {why}")
+    if unread := sorted(k for k, v in data.items() if _is_pickled(v) and k not in objects):
+        raise SafeLoadError(f"{path}: refusing pickled fields {unread}")  # cannot happen: checked anyway
     if env is not None:
         verbose = data.get("verbose")
         env = algo_class._wrap_env(env, verbose if isinstance(verbose, int) else 0)
@@ -192,16 +156,12 @@ def load_safe(
     load = BaseAlgorithm.load.__func__  # type: ignore[attr-defined]  # not a subclass's override (safe=)
     try:
         return load(algo_class, io.BytesIO(raw), env=env, device=device, custom_objects=objects, **kwargs)
-    except (TypeError, ValueError, KeyError, AttributeError, IndexError, AssertionError, RuntimeError) as e:
+    except _LOAD_ERRORS as e:
         if _raised_in(e, "set_parameters"):
-            raise SafeLoadError(
-                f"{path}: the weights do not fit the rebuilt {policy_class.__name__} "
-                f"(another network size or env?): {_first_line(e)}"
-            ) from None
-        raise SafeLoadError(
-            f"{path}: could not rebuild {algo_class.__name__} from the zip's data and the load "
-            f"arguments: {_first_line(e)}"
-        ) from None
+            why = f"the weights do not fit the rebuilt {policy_class.__name__} (another network size or env?)"
+        else:
+            why = f"could not rebuild {algo_class.__name__} from the zip's data and the load arguments"
+        raise SafeLoadError(f"{path}: {why}: {_first_line(e)}") from None
 
 
 def check_action_space(path: str | os.PathLike, action_space: spaces.Space) -> None:
@@ -209,7 +169,7 @@ def check_action_space(path: str | os.PathLike, action_space: spaces.Space) -> N
 
     Reads only the zip's JSON (no weights, nothing unpickled): a cheap check before a long run.
     """
-    data = _read_archive(path, _read_bytes(path))[0]
+    data = _read_archive(path)[1]
     if (saved := _space(path, "action_space", data.get("action_space"))) != action_space:
         raise _mismatch(path, "action_space", saved, action_space)
 
@@ -217,13 +177,9 @@ def check_action_space(path: str | os.PathLike, action_space: spaces.Space) -> N
 def read_zip(
     path: str | os.PathLike | io.BufferedIOBase, device: th.device | str = "cpu"
 ) -> tuple[dict[str, Any], dict[str, Any], dict[str, Any] | None]:
-    """Read a model zip's JSON ``data`` (pickled fields left encoded) and its weights (``weights_only``).
-
-    :return: ``(data, params, pytorch_variables)`` as SB3's ``load_from_zip_file``, except that
-        pickled fields stay the JSON dicts they are in the file.
-    :raises SafeLoadError: on anything that is not a complete SB3 zip of plain tensors.
-    """
-    return _read_archive(path, _read_bytes(path), get_device(device))
+    """``(data, params, pytorch_variables)`` as SB3's ``load_from_zip_file``, but pickled fields stay
+    the JSON dicts they are in the file; :class:`SafeLoadError` unless a complete zip of plain tensors."""
+    return _read_archive(path, get_device(device))[1:]
 
 
 def _mismatch(path: Any, key: str, saved: Any, env_space: Any) -> SafeLoadError:
@@ -234,20 +190,6 @@ def _mismatch(path: Any, key: str, saved: Any, env_space: Any) -> SafeLoadError:
 
 
 # ---------------------------------------------------------------------- reading the zip
-def _read_bytes(path: Any) -> bytes:
-    """The whole file, read once: the bytes checked here are the bytes SB3 then loads."""
-    if not isinstance(path, str | os.PathLike):
-        return path.read()
-    try:
-        return Path(path).read_bytes()
-    except FileNotFoundError:
-        raise SafeLoadError(f"{path}: no such file") from None
-    except IsADirectoryError:
-        raise SafeLoadError(f"{path}: is a folder, not a model zip") from None
-    except OSError as e:
-        raise SafeLoadError(f"{path}: cannot read it: {e}") from None
-
-
 def _read_member(path: Any, archive: zipfile.ZipFile, name: str) -> bytes:
     try:
         if name == "data" and archive.getinfo(name).file_size > _MAX_DATA_BYTES:
@@ -255,46 +197,50 @@ def _read_member(path: Any, archive: zipfile.ZipFile, name: str) -> bytes:
         return archive.read(name)
     except KeyError:
         raise SafeLoadError(f"{path}: no '{name}' entry (truncated, or not an SB3 model zip)") from None
-    except _ZIP_ERRORS as e:
+    except (zipfile.BadZipFile, zlib.error, OSError, EOFError, ValueError, NotImplementedError) as e:
         raise SafeLoadError(f"{path}: entry '{name}' is unreadable (truncated or corrupt?): {e}") from None
 
 
-def _read_archive(path: Any, raw: bytes, device: th.device | None = None) -> tuple[dict, dict, dict | None]:
-    """``(data, params, pytorch_variables)`` of the zip's bytes; with no ``device``, only ``data``."""
+def _read_archive(path: Any, device: th.device | None = None) -> tuple[bytes, dict, dict, dict | None]:
+    """``(raw, data, params, pytorch_variables)``; no weights without ``device``. The file is read once:
+    the bytes checked here are the bytes SB3 then loads."""
+    try:
+        raw = Path(path).read_bytes() if isinstance(path, str | os.PathLike) else path.read()
+    except OSError as e:
+        why = {FileNotFoundError: "no such file", IsADirectoryError: "is a folder, not a model zip"}
+        raise SafeLoadError(f"{path}: {why.get(type(e), f'cannot read it: {e}')}") from None
     try:
         archive = zipfile.ZipFile(io.BytesIO(raw))
     except (zipfile.BadZipFile, OSError, EOFError, ValueError) as e:
         raise SafeLoadError(f"{path}: not a readable zip (truncated or corrupt?): {e}") from None
+    params: dict[str, Any] = {}
+    variables = None
     with archive:
         try:
             data = json.loads(_read_member(path, archive, "data").decode("utf-8"))
         except (UnicodeDecodeError, json.JSONDecodeError) as e:
             raise SafeLoadError(f"{path}: the 'data' entry is not valid JSON: {e}") from None
         if not isinstance(data, dict):
-            raise SafeLoadError(
-                f"{path}: the 'data' entry is a JSON {type(data).__name__}, expected an object"
-            )
-        params: dict[str, Any] = {}
-        pytorch_variables = None
-        names = archive.namelist()
+            why = f"is a JSON {type(data).__name__}, expected an object"
+            raise SafeLoadError(f"{path}: the 'data' entry {why}")
         if device is None:
-            return data, params, pytorch_variables
-        if "policy.pth" not in names:
+            return raw, data, params, variables
+        if "policy.pth" not in (names := archive.namelist()):
             raise SafeLoadError(f"{path}: no policy.pth (the weights) in the zip; members: {names}")
         for name in (n for n in names if n.endswith(".pth")):
             member = _read_member(path, archive, name)
             try:
                 obj = th.load(io.BytesIO(member), map_location=device, weights_only=True)
             except Exception as e:  # torch raises UnpicklingError, RuntimeError, EOFError, ... by cause
-                raise SafeLoadError(
-                    f"{path}: '{name}' is not a plain tensor file (torch.load(weights_only=True) refused "
-                    f"it): {_first_line(e)}"
-                ) from None
+                why = (
+                    f"is not a plain tensor file (torch.load(weights_only=True) refused it): {_first_line(e)}"
+                )
+                raise SafeLoadError(f"{path}: '{name}' {why}") from None
             if name in ("pytorch_variables.pth", "tensors.pth"):
-                pytorch_variables = obj
+                variables = obj
             else:
-                params[name[: -len(".pth")]] = obj
-    return data, params, pytorch_variables
+                params[name.removesuffix(".pth")] = obj
+    return raw, data, params, variables
 
 
 # ---------------------------------------------------------------------- rebuilding the pickled fields
@@ -306,12 +252,11 @@ def _refuse(path: Any, key: str, why: str) -> SafeLoadError:
     return SafeLoadError(f"{path}: refusing field '{key}': {why}")
 
 
-def _rebuild_fields(
-    path: Any, data: Mapping[str, Any], kwargs: Mapping[str, Any], skip: Mapping[str, Any]
-) -> dict[str, Any]:
+def _rebuild_fields(path: Any, data: Mapping[str, Any], kwargs: Mapping[str, Any], skip: Mapping) -> dict:
     """``custom_objects`` for every pickled field (but those in ``skip``): rebuilt, reset, or refused."""
     out: dict[str, Any] = {}
     for key, field in data.items():
+        kind = field.get(TYPE) if _is_pickled(field) else None
         if key in skip or key == "policy_class":
             continue
         if key == "policy_kwargs":
@@ -321,34 +266,28 @@ def _rebuild_fields(
         elif not _is_pickled(field):
             continue  # a JSON value: SB3 reads it as it is
         elif key in _RESET:
-            if field.get(TYPE) not in _RESET[key]:
-                raise _refuse(path, key, f"pickled {field.get(TYPE)}, expected one of {list(_RESET[key])}")
+            if kind not in _RESET[key]:
+                raise _refuse(path, key, f"pickled {kind}, expected one of {list(_RESET[key])}")
             out[key] = None
         elif key in _SCHEDULE_FIELDS:
             out[key] = _schedule(path, key, field)
         elif key in _BUFFER_FIELDS:
-            out[key] = _named_class(path, key, data, BUFFER_CLASSES)
+            out[key] = _named_class(path, key, data, registry.BUFFER_CLASSES)
         elif key == "train_freq":
-            if field.get(TYPE) != _TRAIN_FREQ_TYPE:
-                raise _refuse(path, key, f"pickled {field.get(TYPE)}")
+            if kind != _TRAIN_FREQ_TYPE:
+                raise _refuse(path, key, f"pickled {kind}")
             out[key] = kwargs["train_freq"] if "train_freq" in kwargs else _train_freq(path, data)
         else:
-            raise _refuse(
-                path,
-                key,
-                f"it is pickled ({field.get(TYPE)}) and not on the safe-load allow-list; "
-                "load it with safe=False only if you trust the file",
-            )
-    for key in ("observation_space", "action_space"):
-        if key not in out and key not in skip:
-            raise SafeLoadError(f"{path}: no {key} in the zip's data")
+            why = f"it is pickled ({kind}) and not on the safe-load allow-list; load it with safe=False"
+            raise _refuse(path, key, f"{why} only if you trust the file")
+    if missing := [k for k in ("observation_space", "action_space") if k not in out and k not in skip]:
+        raise SafeLoadError(f"{path}: no {missing[0]} in the zip's data")
     return out
 
 
 def _named_class(path: Any, key: str, data: Mapping[str, Any], allowed: Mapping[str, type]) -> type:
     """Look up ``__module__`` + the class name (from its method reprs) of a pickled class in ``allowed``."""
-    field = data.get(key)
-    if not _is_pickled(field):
+    if not _is_pickled(field := data.get(key)):
         raise SafeLoadError(f"{path}: {key} is missing or not an SB3 class entry")
     if field.get(TYPE) not in _CLASS_TYPES:
         raise _refuse(path, key, f"pickled {field.get(TYPE)}, expected a class")
@@ -356,39 +295,28 @@ def _named_class(path: Any, key: str, data: Mapping[str, Any], allowed: Mapping[
     names = {m.group(1) for v in field.values() if isinstance(v, str) for m in _METHOD_REPR.finditer(v)}
     if len(names) > 1:
         raise _refuse(path, key, f"its methods name several classes {sorted(names)}")
-    found = {
-        cls
-        for qualified, cls in allowed.items()
-        if qualified.rpartition(".")[0] == module and (not names or qualified.rpartition(".")[2] in names)
-    }
+    found = {c for q, c in allowed.items() if (m := q.rpartition("."))[0] == module and names <= {m[2]}}
     if len(found) != 1:
         named = f"{module}.{next(iter(names))}" if names else f"a class of module {module!r}"
-        raise _refuse(
-            path,
-            key,
-            f"{named} is not on the safe-load allow-list ({', '.join(sorted(allowed))}); "
-            "load it with safe=False only if you trust the file",
-        )
+        why = f"{named} is not on the safe-load allow-list ({', '.join(sorted(allowed))})"
+        raise _refuse(path, key, f"{why}; load it with safe=False only if you trust the file")
     return found.pop()
 
 
 def _algorithm(path: Any, algo_class: type[BaseAlgorithm] | None, policy_class: type) -> type[BaseAlgorithm]:
     """``algo_class`` if it is allowed to load ``policy_class``, or the policy's default algorithm."""
     if algo_class is None:
-        if policy_class not in DEFAULT_ALGORITHM:
+        if policy_class not in registry.DEFAULT_ALGORITHM:
             raise SafeLoadError(f"{path}: no algorithm is registered for {policy_class.__name__}; pass one")
-        return DEFAULT_ALGORITHM[policy_class]
-    base = next((c for c in algo_class.__mro__ if c in ALGORITHMS), None)
-    if base is None:
-        raise SafeLoadError(
-            f"algo_class={algo_class.__name__} is not on the safe-load allow-list "
-            f"({', '.join(c.__name__ for c in ALGORITHMS)}); use its own load() for trusted files"
-        )
+        return registry.DEFAULT_ALGORITHM[policy_class]
+    if (base := next((c for c in algo_class.__mro__ if c in ALGORITHMS), None)) is None:
+        listed = ", ".join(c.__name__ for c in ALGORITHMS)
+        why = f"is not on the safe-load allow-list ({listed}); use its own load() for trusted files"
+        raise SafeLoadError(f"algo_class={algo_class.__name__} {why}")
     if policy_class not in ALGORITHMS[base]:
-        raise SafeLoadError(
-            f"{path}: the zip's policy {policy_class.__name__} is not one {algo_class.__name__} uses "
-            f"({', '.join(c.__name__ for c in ALGORITHMS[base])}); was it saved by another algorithm?"
-        )
+        uses = f"{algo_class.__name__} uses ({', '.join(c.__name__ for c in ALGORITHMS[base])})"
+        why = f"is not one {uses}; was it saved by another algorithm?"
+        raise SafeLoadError(f"{path}: the zip's policy {policy_class.__name__} {why}")
     return algo_class
 
 
@@ -403,12 +331,9 @@ def _policy_kwargs(path: Any, field: Any) -> dict[str, Any]:
     out = {}
     for key, value in ((k, v) for k, v in field.items() if k not in (TYPE, SERIALIZED)):
         if isinstance(value, str) and (m := _CLASS_REPR.fullmatch(value)):
-            if m.group(1) not in KWARG_CLASSES:
-                raise SafeLoadError(
-                    f"{path}: refusing policy_kwargs['{key}'] = {m.group(1)}: not on the safe-load "
-                    f"allow-list ({', '.join(sorted(KWARG_CLASSES))})"
-                )
-            value = KWARG_CLASSES[m.group(1)]
+            if (value := registry.KWARG_CLASSES.get(m.group(1))) is None:
+                why = f"not on the safe-load allow-list ({', '.join(sorted(registry.KWARG_CLASSES))})"
+                raise SafeLoadError(f"{path}: refusing policy_kwargs['{key}'] = {m.group(1)}: {why}")
         elif isinstance(value, str) and value[:1] in "<{[(":
             raise SafeLoadError(f"{path}: refusing policy_kwargs['{key}'] = {value[:80]!r}: a pickled object")
         out[key] = value
@@ -424,37 +349,18 @@ def _train_freq(path: Any, data: Mapping[str, Any]) -> Any:
         except ValueError as e:
             raise SafeLoadError(f"{path}: train_freq_json: {e}") from None
     value = inspect.signature(DQN.__init__).parameters["train_freq"].default  # the allow-listed DQNs'
+    why = "(pass train_freq=... to continue training with another)"
     warnings.warn(
-        f"{path}: train_freq is stored only as a pickle; using DQN's default {value!r} "
-        "(pass train_freq=... to continue training with another)",
-        stacklevel=4,
+        f"{path}: train_freq is stored only as a pickle; using DQN's default {value!r} {why}", stacklevel=4
     )
     return value
-
-
-def _check_keys(path: Any, data: Mapping[str, Any], algo_class: type) -> None:
-    """Refuse keys that would shadow a method or a class attribute when SB3 sets them on the model,
-    and those SB3 never saves."""
-    bad = sorted(
-        k
-        for k in data
-        if not k.isidentifier() or k.startswith("__") or hasattr(algo_class, k) or k in _NEVER_SAVED
-    )
-    if bad:
-        raise SafeLoadError(
-            f"{path}: refusing data keys {bad}: they would replace methods of {algo_class.__name__} "
-            "or are never saved by SB3"
-        )
 
 
 def _raised_in(error: BaseException | None, function: str) -> bool:
     """True if ``error`` (or an error it was raised while handling) passed through ``function``."""
     while error is not None:
-        tb = error.__traceback__
-        while tb is not None:
-            if tb.tb_frame.f_code.co_name == function:
-                return True
-            tb = tb.tb_next
+        if any(frame.f_code.co_name == function for frame, _ in traceback.walk_tb(error.__traceback__)):
+            return True
         error = error.__context__
     return False
 
@@ -525,13 +431,13 @@ def _space(path: Any, key: str, field: Any) -> spaces.Space:
     """A pickled gymnasium space rebuilt from its JSON attributes (the pickle is not decoded)."""
     if not _is_pickled(field):
         raise SafeLoadError(f"{path}: no {key} in the zip's data")
-    match = _SPACE_TYPE.fullmatch(str(field.get(TYPE)))
-    kind = match.group(1) if match else None
+    kind = m.group(1) if (m := _SPACE_TYPE.fullmatch(str(field.get(TYPE)))) else None
     if kind not in _SPACE_TEXT:
         why = f"pickled {field.get(TYPE)} is not a space type the safe loader rebuilds ({', '.join(_SPACES)})"
         raise _refuse(path, key, why)
-    space = _evaluate(path, key, _SPACE_TEXT[kind](field), _SPACES)
-    if not isinstance(space, getattr(spaces, kind)):
+    if not isinstance(
+        space := _evaluate(path, key, _SPACE_TEXT[kind](field), _SPACES), getattr(spaces, kind)
+    ):
         raise _refuse(path, key, f"its attributes describe {space!r}, not a {kind}")
     return space
 
@@ -540,15 +446,7 @@ def _describe(space: Any) -> str:
     """A space as the errors show it: Box bounds left out (they are long and rarely the difference)."""
     if isinstance(space, spaces.Dict):
         return "Dict(" + ", ".join(f"{k!r}: {_describe(s)}" for k, s in space.spaces.items()) + ")"
-    if isinstance(space, spaces.Box):
-        return f"Box(shape={space.shape}, dtype={space.dtype})"
-    return str(space)
-
-
-def _float_schedule(value_schedule: Any) -> FloatSchedule:
-    if not isinstance(value_schedule, ConstantSchedule | LinearSchedule):
-        value_schedule = ConstantSchedule(_finite(value_schedule))
-    return FloatSchedule(value_schedule)
+    return f"Box(shape={space.shape}, dtype={space.dtype})" if isinstance(space, spaces.Box) else str(space)
 
 
 _SCHEDULES: dict[str, Callable[..., Any]] = {
@@ -557,20 +455,20 @@ _SCHEDULES: dict[str, Callable[..., Any]] = {
         _finite(start), _finite(end), _finite(end_fraction)
     ),
     "SimpleLinearSchedule": lambda initial_value: LinearSchedule(_finite(initial_value), 0.0, 1.0),
-    "FloatSchedule": _float_schedule,
+    # its argument: a schedule rebuilt by the reader from its repr, or a number
+    "FloatSchedule": lambda value_schedule: FloatSchedule(
+        value_schedule
+        if isinstance(value_schedule, ConstantSchedule | LinearSchedule)
+        else ConstantSchedule(_finite(value_schedule))
+    ),
 }
 
 
 def _schedule(path: Any, key: str, field: Mapping[str, Any]) -> Callable[[float], float]:
     """A constant or linear schedule rebuilt from its JSON numbers (``FloatSchedule``: its repr)."""
-    name = _SCHEDULE_TYPES.get(field.get(TYPE))
-    if name is None:
-        raise _refuse(
-            path,
-            key,
-            f"pickled {field.get(TYPE)} (e.g. a function) cannot be rebuilt safely; "
-            f"pass {key}=<value> when loading, or load with safe=False if you trust the file",
-        )
+    if (name := _SCHEDULE_TYPES.get(field.get(TYPE))) is None:
+        why = f"pickled {field.get(TYPE)} (e.g. a function) cannot be rebuilt safely; pass {key}=<value>"
+        raise _refuse(path, key, f"{why} when loading, or load with safe=False if you trust the file")
     attrs = {k: v for k, v in field.items() if k not in (TYPE, SERIALIZED)}
     if name == "FloatSchedule":
         attrs = {"value_schedule": _evaluate(path, key, attrs.get("value_schedule"), _SCHEDULES)}
