@@ -45,7 +45,7 @@ import torch as th
 from gymnasium import spaces
 from sb3_contrib import MaskablePPO
 from sb3_contrib.common.maskable import buffers as mbuffers
-from sb3_contrib.common.maskable import policies as mpolicies
+from sb3_contrib.common.maskable import policies as mp
 from stable_baselines3 import DQN, PPO
 from stable_baselines3.common import buffers, policies, torch_layers
 from stable_baselines3.common.base_class import BaseAlgorithm
@@ -60,9 +60,7 @@ __all__ = ["ALGORITHMS", "SafeLoadError", "check_action_space", "load_safe", "re
 
 register_safe(DQN, policies=(dqn_policies.DQNPolicy, dqn_policies.MultiInputPolicy))
 register_safe(PPO, policies=(policies.ActorCriticPolicy, policies.MultiInputActorCriticPolicy))
-register_safe(
-    MaskablePPO, policies=(mpolicies.MaskableActorCriticPolicy, mpolicies.MaskableMultiInputActorCriticPolicy)
-)
+register_safe(MaskablePPO, policies=(mp.MaskableActorCriticPolicy, mp.MaskableMultiInputActorCriticPolicy))
 register_safe(
     buffers=(
         *(buffers.ReplayBuffer, buffers.DictReplayBuffer, buffers.RolloutBuffer, buffers.DictRolloutBuffer),
@@ -78,11 +76,9 @@ register_safe(
 TYPE, SERIALIZED = ":type:", ":serialized:"
 _STATE_DICTS = {"policy", "policy.optimizer"}  # _get_torch_save_params() of every allow-listed algorithm
 _CLASS_TYPES = ("<class 'abc.ABCMeta'>", "<class 'type'>")
-_SCHEDULE_TYPES = {
-    f"<class 'stable_baselines3.common.utils.{n}'>": n for n in ("FloatSchedule", "ConstantSchedule")
-}
-_SCHEDULE_TYPES |= {"<class 'stable_baselines3.common.utils.LinearSchedule'>": "LinearSchedule"}
-_SCHEDULE_TYPES |= {"<class 'rl_zoo3.utils.SimpleLinearSchedule'>": "SimpleLinearSchedule"}
+_SCHEDULE_NAMES = ("FloatSchedule", "ConstantSchedule", "LinearSchedule")
+_SCHEDULE_TYPES = {f"<class 'stable_baselines3.common.utils.{n}'>": n for n in _SCHEDULE_NAMES}
+_SCHEDULE_TYPES["<class 'rl_zoo3.utils.SimpleLinearSchedule'>"] = "SimpleLinearSchedule"
 _OBS, _ARRAY = ("<class 'collections.OrderedDict'>", "<class 'dict'>"), ("<class 'numpy.ndarray'>",)
 # Pickled fields the model resets (``learn``) or rebuilds (``_setup_model``): None, never decoded.
 _RESET = dict.fromkeys(("_last_obs", "_last_original_obs"), _OBS + _ARRAY) | {"_last_episode_starts": _ARRAY}
@@ -130,14 +126,12 @@ def load_safe(
     raw, data, params, pytorch_variables = _read_archive(path, device := get_device(device))
     variables = sorted(pytorch_variables or {})
     if set(params) - _STATE_DICTS or "policy" not in params or variables:
-        why = f"expected the state dicts {sorted(_STATE_DICTS)} and no variables"
+        got = f"weights {sorted(params)} and pytorch variables {variables}"
         raise SafeLoadError(
-            f"{path}: refusing weights {sorted(params)} and pytorch variables {variables}: {why}"
+            f"{path}: refusing {got}: expected the state dicts {sorted(_STATE_DICTS)} and no variables"
         )
     objects = dict(custom_objects or {})
-    policy_class = objects.get("policy_class") or _named_class(
-        path, "policy_class", data, registry.POLICY_CLASSES
-    )
+    policy_class = objects.get("policy_class") or _named_class(path, "policy_class", data)
     algo_class = _algorithm(path, algo_class, policy_class)
     objects = {**_rebuild_fields(path, data, kwargs, skip=objects), **objects, "policy_class": policy_class}
     # keys SB3 would set on the model over a method or class attribute, and those SB3 never saves
@@ -183,10 +177,8 @@ def read_zip(
 
 
 def _mismatch(path: Any, key: str, saved: Any, env_space: Any) -> SafeLoadError:
-    return SafeLoadError(
-        f"{path}: the model was trained for {key.replace('_', ' ')} {saved}, but the env's is "
-        f"{env_space}; use a model trained on this env configuration"
-    )
+    why = f"but the env's is {env_space}; use a model trained on this env configuration"
+    return SafeLoadError(f"{path}: the model was trained for {key.replace('_', ' ')} {saved}, {why}")
 
 
 # ---------------------------------------------------------------------- reading the zip
@@ -214,7 +206,7 @@ def _read_archive(path: Any, device: th.device | None = None) -> tuple[bytes, di
     except (zipfile.BadZipFile, OSError, EOFError, ValueError) as e:
         raise SafeLoadError(f"{path}: not a readable zip (truncated or corrupt?): {e}") from None
     params: dict[str, Any] = {}
-    variables = None
+    variables: dict[str, Any] | None = None
     with archive:
         try:
             data = json.loads(_read_member(path, archive, "data").decode("utf-8"))
@@ -232,10 +224,8 @@ def _read_archive(path: Any, device: th.device | None = None) -> tuple[bytes, di
             try:
                 obj = th.load(io.BytesIO(member), map_location=device, weights_only=True)
             except Exception as e:  # torch raises UnpicklingError, RuntimeError, EOFError, ... by cause
-                why = (
-                    f"is not a plain tensor file (torch.load(weights_only=True) refused it): {_first_line(e)}"
-                )
-                raise SafeLoadError(f"{path}: '{name}' {why}") from None
+                why = "is not a plain tensor file (torch.load(weights_only=True) refused it)"
+                raise SafeLoadError(f"{path}: '{name}' {why}: {_first_line(e)}") from None
             if name in ("pytorch_variables.pth", "tensors.pth"):
                 variables = obj
             else:
@@ -272,7 +262,7 @@ def _rebuild_fields(path: Any, data: Mapping[str, Any], kwargs: Mapping[str, Any
         elif key in _SCHEDULE_FIELDS:
             out[key] = _schedule(path, key, field)
         elif key in _BUFFER_FIELDS:
-            out[key] = _named_class(path, key, data, registry.BUFFER_CLASSES)
+            out[key] = _named_class(path, key, data)
         elif key == "train_freq":
             if kind != _TRAIN_FREQ_TYPE:
                 raise _refuse(path, key, f"pickled {kind}")
@@ -285,8 +275,9 @@ def _rebuild_fields(path: Any, data: Mapping[str, Any], kwargs: Mapping[str, Any
     return out
 
 
-def _named_class(path: Any, key: str, data: Mapping[str, Any], allowed: Mapping[str, type]) -> type:
-    """Look up ``__module__`` + the class name (from its method reprs) of a pickled class in ``allowed``."""
+def _named_class(path: Any, key: str, data: Mapping[str, Any]) -> type:
+    """Look up ``__module__`` + the class name (from its method reprs) of a pickled class in the registry."""
+    allowed = registry.POLICY_CLASSES if key == "policy_class" else registry.BUFFER_CLASSES
     if not _is_pickled(field := data.get(key)):
         raise SafeLoadError(f"{path}: {key} is missing or not an SB3 class entry")
     if field.get(TYPE) not in _CLASS_TYPES:
@@ -414,17 +405,6 @@ _SPACES: dict[str, Callable[..., Any]] = {
         np.asarray([_count(n) for n in np.ravel(nvec)]).reshape(np.shape(nvec))
     ),
 }
-# The call SB3's JSON attributes of each pickled space describe (attacker text: only parsed, below).
-_SPACE_TEXT: dict[str, Callable[[Mapping[str, Any]], str]] = {
-    "Dict": lambda f: f"Dict({f.get('spaces')})",
-    "Box": lambda f: (
-        f"Box({f.get('low_repr') or f.get('low')}, {f.get('high_repr') or f.get('high')}, "
-        f"{f.get('_shape')}, {f.get('dtype')})"
-    ),
-    "Discrete": lambda f: f"Discrete({f.get('n')}, start={f.get('start', 0)})",
-    "MultiBinary": lambda f: f"MultiBinary({f.get('n')})",
-    "MultiDiscrete": lambda f: f"MultiDiscrete({f.get('nvec')})",
-}
 
 
 def _space(path: Any, key: str, field: Any) -> spaces.Space:
@@ -432,12 +412,17 @@ def _space(path: Any, key: str, field: Any) -> spaces.Space:
     if not _is_pickled(field):
         raise SafeLoadError(f"{path}: no {key} in the zip's data")
     kind = m.group(1) if (m := _SPACE_TYPE.fullmatch(str(field.get(TYPE)))) else None
-    if kind not in _SPACE_TEXT:
+    if kind not in _SPACES:
         why = f"pickled {field.get(TYPE)} is not a space type the safe loader rebuilds ({', '.join(_SPACES)})"
         raise _refuse(path, key, why)
-    if not isinstance(
-        space := _evaluate(path, key, _SPACE_TEXT[kind](field), _SPACES), getattr(spaces, kind)
-    ):
+    f = field.get  # the call its JSON attributes describe (attacker text: only parsed, by _evaluate)
+    low, high = f("low_repr") or f("low"), f("high_repr") or f("high")
+    text = {
+        "Dict": f"Dict({f('spaces')})",
+        "Box": f"Box({low}, {high}, {f('_shape')}, {f('dtype')})",
+        "Discrete": f"Discrete({f('n')}, start={f('start', 0)})",
+    }.get(kind, f"{kind}({f('nvec' if kind == 'MultiDiscrete' else 'n')})")
+    if not isinstance(space := _evaluate(path, key, text, _SPACES), getattr(spaces, kind)):
         raise _refuse(path, key, f"its attributes describe {space!r}, not a {kind}")
     return space
 
@@ -455,11 +440,10 @@ _SCHEDULES: dict[str, Callable[..., Any]] = {
         _finite(start), _finite(end), _finite(end_fraction)
     ),
     "SimpleLinearSchedule": lambda initial_value: LinearSchedule(_finite(initial_value), 0.0, 1.0),
-    # its argument: a schedule rebuilt by the reader from its repr, or a number
-    "FloatSchedule": lambda value_schedule: FloatSchedule(
+    "FloatSchedule": lambda value_schedule: FloatSchedule(  # a schedule rebuilt from its repr, or a number
         value_schedule
         if isinstance(value_schedule, ConstantSchedule | LinearSchedule)
-        else ConstantSchedule(_finite(value_schedule))
+        else _finite(value_schedule)
     ),
 }
 
@@ -494,12 +478,7 @@ def _call(path: Any, key: str, builders: Mapping[str, Callable], name: str, args
 
 
 def _evaluate(path: Any, key: str, text: Any, builders: Mapping[str, Callable[..., Any]]) -> Any:
-    """Read a repr SB3 wrote (space and schedule reprs, numpy array strings) into values.
-
-    Data only: the text is parsed (:func:`ast.parse`), never evaluated, and :func:`_walk` accepts
-    numbers (``inf``, ``nan``), strings, dtype names, tuples, lists, dicts and ``Name(args, k=v)``
-    calls, which run ``builders[Name]`` and nothing else.
-    """
+    """A repr SB3 wrote (spaces, schedules, numpy arrays) read as data: parsed, never evaluated."""
     if not isinstance(text, str) or len(text) > _MAX_TEXT:
         raise SafeLoadError(f"{path}: {key}: expected a text description under {_MAX_TEXT} characters")
     call = lambda name, args, kw: _call(path, key, builders, name, args, kw)  # noqa: E731
