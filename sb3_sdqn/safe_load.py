@@ -449,14 +449,12 @@ _SCHEDULES: dict[str, Callable[..., Any]] = {
 
 
 def _schedule(path: Any, key: str, field: Mapping[str, Any]) -> Callable[[float], float]:
-    """A constant or linear schedule rebuilt from its JSON numbers (``FloatSchedule``: its repr)."""
+    """A constant or linear schedule: the call its JSON attributes describe (``FloatSchedule``: a repr)."""
     if (name := _SCHEDULE_TYPES.get(field.get(TYPE))) is None:
         why = f"pickled {field.get(TYPE)} (e.g. a function) cannot be rebuilt safely; pass {key}=<value>"
         raise _refuse(path, key, f"{why} when loading, or load with safe=False if you trust the file")
-    attrs = {k: v for k, v in field.items() if k not in (TYPE, SERIALIZED)}
-    if name == "FloatSchedule":
-        attrs = {"value_schedule": _evaluate(path, key, attrs.get("value_schedule"), _SCHEDULES)}
-    return _call(path, key, _SCHEDULES, name, [], attrs)
+    attrs = ", ".join(f"{k}={v}" for k, v in field.items() if k not in (TYPE, SERIALIZED))
+    return _evaluate(path, key, f"{name}({attrs})", _SCHEDULES)
 
 
 # ---------------------------------------------------------------------- a data-only repr reader
@@ -467,21 +465,21 @@ _NAMES = {"inf": float("inf"), "nan": float("nan")}
 _MAX_TEXT = 2**20
 
 
-def _call(path: Any, key: str, builders: Mapping[str, Callable], name: str, args: list, kw: dict) -> Any:
-    """``builders[name](*args, **kw)``: the only code a description can reach."""
-    if name not in builders:
-        raise _refuse(path, key, f"{name}(...) is not one the safe loader rebuilds ({', '.join(builders)})")
-    try:
-        return builders[name](*args, **kw)
-    except (TypeError, ValueError, KeyError, OverflowError, AssertionError) as e:
-        raise SafeLoadError(f"{path}: {key}: cannot rebuild {name}(...): {_first_line(e)}") from None
-
-
 def _evaluate(path: Any, key: str, text: Any, builders: Mapping[str, Callable[..., Any]]) -> Any:
     """A repr SB3 wrote (spaces, schedules, numpy arrays) read as data: parsed, never evaluated."""
     if not isinstance(text, str) or len(text) > _MAX_TEXT:
         raise SafeLoadError(f"{path}: {key}: expected a text description under {_MAX_TEXT} characters")
-    call = lambda name, args, kw: _call(path, key, builders, name, args, kw)  # noqa: E731
+
+    def call(name: str, args: list, kw: dict) -> Any:  # builders[name](*args, **kw): the only code reached
+        if name not in builders:
+            raise _refuse(
+                path, key, f"{name}(...) is not one the safe loader rebuilds ({', '.join(builders)})"
+            )
+        try:
+            return builders[name](*args, **kw)
+        except (TypeError, ValueError, KeyError, OverflowError, AssertionError) as e:
+            raise SafeLoadError(f"{path}: {key}: cannot rebuild {name}(...): {_first_line(e)}") from None
+
     try:
         return _walk(ast.parse(_GAP.sub(lambda m: m.group(1) or ",", text.strip()), mode="eval").body, call)
     except SafeLoadError:
