@@ -1,9 +1,8 @@
 """Load an SB3 model zip without unpickling anything: the safe way to open a model you did not train.
 
-SB3's ``load`` cloudpickles every ``data`` field JSON cannot hold (policy class, spaces, schedules,
-...), and unpickling runs whatever callable the file names. :func:`load_safe` rebuilds each pickled
-field from the JSON attributes SB3 writes next to the pickle and hands the rebuilt values to SB3's
-own ``load`` as ``custom_objects``, which SB3 never unpickles. Guarantees:
+SB3's ``load`` unpickles every ``data`` field JSON cannot hold, which runs whatever the file names.
+:func:`load_safe` rebuilds those fields from the JSON attributes SB3 writes next to each pickle and
+hands them to SB3's own ``load`` as ``custom_objects``, which SB3 never unpickles. Guarantees:
 
 - No ``:serialized:`` pickle in ``data`` is ever decoded: every pickled field is rebuilt (or
   reset) from its JSON attributes or refused, and the loader checks that each one is in
@@ -18,10 +17,9 @@ own ``load`` as ``custom_objects``, which SB3 never unpickles. Guarantees:
 - Reprs in the JSON (spaces, schedules) are parsed with :func:`ast.parse`, never evaluated: the walk
   accepts literals and calls to the constructors in :data:`_SPACES` and :data:`_SCHEDULES` only.
 
-Classes are looked up by name in the registry: the project's algorithms register themselves, and
-SB3's ``DQN``, ``PPO`` and sb3-contrib's ``MaskablePPO`` are registered here. ``train_freq`` comes
-from ``train_freq_json`` (written by ``MaskedSharedDQN``), a ``train_freq=`` argument or DQN's
-default (warns); ``lr_schedule``, ``_last_obs``, ``ep_info_buffer``, ... are reset to None.
+Classes are looked up by name in the registry (the project's algorithms register themselves; SB3's
+``DQN``, ``PPO`` and sb3-contrib's ``MaskablePPO`` are registered here). ``lr_schedule``,
+``_last_obs``, ``ep_info_buffer``, ... are reset to None: ``_setup_model`` and ``learn`` rebuild them.
 """
 
 from __future__ import annotations
@@ -114,10 +112,11 @@ def load_safe(
     """SB3's ``algo_class.load(path, env=env, device=device, **kwargs)`` with nothing unpickled.
 
     Same result as SB3's ``load`` for the zips it accepts, except that the episode-statistics
-    buffers start empty, ``_last_obs`` is reset, and a DQN zip without ``train_freq_json`` gets
-    DQN's default ``train_freq`` (warns) unless ``train_freq=`` is passed. ``algo_class``: an
-    allow-listed algorithm or a subclass; ``None``: the registered default for the zip's policy.
-    ``env``: its spaces must match the zip's. ``custom_objects`` (trusted) and ``kwargs`` as in SB3.
+    buffers start empty, ``_last_obs`` is reset, and a DQN zip without ``train_freq_json`` (written
+    by ``MaskedSharedDQN``) gets DQN's default ``train_freq`` (warns) unless ``train_freq=`` is
+    passed. ``algo_class``: an allow-listed algorithm or a subclass; ``None``: the registered default
+    for the zip's policy. ``env``: its spaces must match the zip's. ``custom_objects`` (trusted) and
+    ``kwargs`` as in SB3.
 
     :raises SafeLoadError: (a ``ValueError``) when the file is unreadable, truncated or corrupt,
         holds a pickled field that is not on the allow-list, names a class not on it, has spaces
@@ -363,7 +362,6 @@ def _first_line(error: BaseException) -> str:
 # ---------------------------------------------------------------------- spaces and schedules
 _DTYPES = {n: np.dtype(n) for n in ("float16", "float32", "float64", "bool")}
 _DTYPES |= {f"{s}int{b}": np.dtype(f"{s}int{b}") for s in ("", "u") for b in (8, 16, 32, 64)}
-_TRUNCATED = object()  # numpy's "..." in a long array: the values are not in the file
 
 
 def _count(value: Any) -> int:
@@ -379,8 +377,6 @@ def _finite(value: Any) -> float:
 
 
 def _box(low: Any, high: Any, shape: Any, dtype: Any) -> spaces.Box:
-    if low is _TRUNCATED or high is _TRUNCATED:
-        raise ValueError("its bounds are truncated in the zip (numpy printed '...')")
     shape = tuple(_count(n) for n in shape)
     if np.prod(shape, dtype=float) > 2**26:  # the bounds are built in memory
         raise ValueError(f"shape {shape} is over 2**26 values")
@@ -437,13 +433,11 @@ def _describe(space: Any) -> str:
 _SCHEDULES: dict[str, Callable[..., Any]] = {
     "ConstantSchedule": lambda val: ConstantSchedule(_finite(val)),
     "LinearSchedule": lambda start, end, end_fraction: LinearSchedule(
-        _finite(start), _finite(end), _finite(end_fraction)
+        *map(_finite, (start, end, end_fraction))
     ),
     "SimpleLinearSchedule": lambda initial_value: LinearSchedule(_finite(initial_value), 0.0, 1.0),
     "FloatSchedule": lambda value_schedule: FloatSchedule(  # a schedule rebuilt from its repr, or a number
-        value_schedule
-        if isinstance(value_schedule, ConstantSchedule | LinearSchedule)
-        else _finite(value_schedule)
+        value_schedule if callable(value_schedule) else _finite(value_schedule)
     ),
 }
 
@@ -492,8 +486,8 @@ def _evaluate(path: Any, key: str, text: Any, builders: Mapping[str, Callable[..
 def _walk(node: ast.AST, call: Callable[[str, list, dict], Any]) -> Any:
     """The value of a parsed repr; ``call`` (a builder) is the only code it reaches."""
     match node:
-        case ast.Constant(value=value) if value is Ellipsis:
-            return _TRUNCATED
+        case ast.Constant(value=value) if value is Ellipsis:  # numpy's "..." in a long array (a Box's bounds)
+            raise ValueError("numpy printed it truncated ('...'): the values are not in the zip")
         case ast.Constant(value=int() | float() | str() | None as value):
             return value
         case ast.UnaryOp(op=ast.USub() | ast.UAdd() as op, operand=operand):
@@ -505,12 +499,9 @@ def _walk(node: ast.AST, call: Callable[[str, list, dict], Any]) -> Any:
         case ast.Tuple(elts=items):
             return tuple(_walk(i, call) for i in items)
         case ast.List(elts=items):
-            out = [_walk(i, call) for i in items]
-            return _TRUNCATED if any(i is _TRUNCATED for i in out) else out
+            return [_walk(i, call) for i in items]
         case ast.Dict(keys=keys, values=values) if all(isinstance(k, ast.Constant) for k in keys):
             return {_walk(k, call): _walk(v, call) for k, v in zip(keys, values, strict=True)}
         case ast.Call(func=ast.Name(id=name), args=args, keywords=kws) if all(k.arg for k in kws):
-            if any(isinstance(a, ast.Starred) for a in args):
-                raise ValueError("a starred argument")
             return call(name, [_walk(a, call) for a in args], {k.arg: _walk(k.value, call) for k in kws})
     raise ValueError(f"unexpected {type(node).__name__}")
