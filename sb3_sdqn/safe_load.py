@@ -111,12 +111,11 @@ def load_safe(
 ) -> BaseAlgorithm:
     """SB3's ``algo_class.load(path, env=env, device=device, **kwargs)`` with nothing unpickled.
 
-    Same result as SB3's ``load`` for the zips it accepts, except that the episode-statistics
-    buffers start empty, ``_last_obs`` is reset, and a DQN zip without ``train_freq_json`` (written
-    by ``MaskedSharedDQN``) gets DQN's default ``train_freq`` (warns) unless ``train_freq=`` is
-    passed. ``algo_class``: an allow-listed algorithm or a subclass; ``None``: the registered default
-    for the zip's policy. ``env``: its spaces must match the zip's. ``custom_objects`` (trusted) and
-    ``kwargs`` as in SB3.
+    Same result for the zips SB3 accepts, except that the episode-statistics buffers start empty,
+    ``_last_obs`` is reset, and a DQN zip without ``train_freq_json`` (written by ``MaskedSharedDQN``)
+    gets DQN's default ``train_freq`` (warns) unless ``train_freq=`` is passed. ``algo_class``: an
+    allow-listed algorithm or a subclass (``None``: the zip's policy's default); ``env``'s spaces must
+    match the zip's; ``custom_objects`` (trusted) and ``kwargs`` as in SB3's ``load``.
 
     :raises SafeLoadError: (a ``ValueError``) when the file is unreadable, truncated or corrupt,
         holds a pickled field that is not on the allow-list, names a class not on it, has spaces
