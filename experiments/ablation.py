@@ -309,6 +309,7 @@ def regression_ceiling(
     torch.set_num_threads(1)  # a small network: one thread is fastest, and it shares the cores
     torch.manual_seed(seed)
     states, masks, targets = _regression_data(n_episodes, seed)
+    with_rows = {**REGRESSION_ENV, "observe_user_set": True}
     x = {k: torch.as_tensor(v) for k, v in states.items()}
     m, y = torch.as_tensor(masks), torch.as_tensor(targets)
     net = _regression_net(encoder, x, y.shape[1])
@@ -328,8 +329,8 @@ def regression_ceiling(
         ("greedy move, network gear", "move"),
         ("network move, best gear", "gear"),
     ):
-        result = evaluate(
-            lambda envs, k=keep: _Combined(net, envs, k), REGRESSION_ENV, n_eval, seeds=VALIDATION_SEEDS
+        result = evaluate(  # the rows are a separate key: the episodes are the same with them
+            lambda envs, k=keep: _Combined(net, envs, k), with_rows, n_eval, seeds=VALIDATION_SEEDS
         )
         out.append({"policy": label, "mean_mb": float(result.throughput_mb.mean())})
     greedy = evaluate("greedy", REGRESSION_ENV, n_eval, seeds=VALIDATION_SEEDS)
