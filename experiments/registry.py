@@ -302,6 +302,25 @@ SDQN_PLUS_CANDIDATES: dict[str, tuple[str, dict[str, Any], dict[str, Any]]] = {
         {},
         {"reward_shaping": "mean_rate", "shaping_scale": 50.0},
     ),
+    "mean_rate_set": (
+        "the mean-rate potential and a set encoder of the own users (Deep Sets)",
+        {"policy_kwargs": {**SDQN_PLUS_HEAD, "branching": True, "dueling": True, "set_key": "users"}},
+        {"reward_shaping": "mean_rate", "shaping_scale": 50.0, "observe_user_set": True},
+    ),
+    "agent_potential_set": (
+        "a per-agent potential on own turns (Φ_u = the own users' mean-channel reward / (1 − γ)) and a "
+        "set encoder of the own users",
+        {
+            "policy_kwargs": {**SDQN_PLUS_HEAD, "branching": True, "dueling": True, "set_key": "users"},
+            "replay_buffer_kwargs": {"potential_key": "agent_potential"},
+        },
+        {
+            "reward_shaping": "none",
+            "agent_potential": "own_mean_rate",
+            "shaping_scale": 50.0,
+            "observe_user_set": True,
+        },
+    ),
 }
 """SDQN+ with one ingredient replaced by a candidate chosen on validation episodes (MODEL.md §14)."""
 
