@@ -1,8 +1,8 @@
 # SDQN+: MaskedSharedDQN with the ingredients that make it learn (MODEL.md §14; beyond the paper).
 # Every ingredient is an option that is off in sdqn.yml; docs/RESULTS.md "What makes SDQN learn" has
 # the ladder and the ablation (one ingredient removed at a time). Every counter counts UAV turns.
-# Best measured so far (README, docs/RESULTS.md): this file + the mean-rate potential and the set encoder,
-# experiments.registry.SDQN_PLUS_CANDIDATES['mean_rate_set'] (not the default yet: the ablation is against this file).
+# Best measured so far (README, docs/RESULTS.md): this file + a set encoder and the mean-rate or per-agent
+# potential, experiments.registry.SDQN_PLUS_CANDIDATES (not the default yet: the ablation is against this file).
 UAVNoma-v0:
   n_timesteps: 162000  # 300 episodes × 180 s × 3 UAVs, the paper's budget
   policy: MaskedDQNPolicy
