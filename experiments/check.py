@@ -81,8 +81,8 @@ def _check_csv(path: Path, name: str, strict: bool) -> list[str]:
     missing = [c for c in CSV_COLUMNS[name] if c not in table.columns]
     if missing:
         return [f"{path}: missing columns {missing}"]
-    if table.empty:
-        return [f"{path}: no rows"]
+    if table.empty:  # lenient: a figure whose runs are all still to come (e.g. the paper regime's)
+        return [f"{path}: no rows"] if strict else []
     return _numeric_problems(str(path), table, CSV_COLUMNS[name], strict)
 
 
@@ -137,7 +137,9 @@ def check_outputs(docs: Path, strict: bool = True) -> list[str]:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m experiments.check", description=__doc__.split("\n\n")[0])
     parser.add_argument("docs", type=Path)
-    parser.add_argument("--lenient", action="store_true", help="allow n/a intervals (runs with < 2 seeds)")
+    parser.add_argument(
+        "--lenient", action="store_true", help="allow n/a intervals (< 2 seeds) and figures not run yet"
+    )
     args = parser.parse_args(argv)
     problems = check_outputs(args.docs, strict=not args.lenient)
     for problem in problems:
