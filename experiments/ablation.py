@@ -277,7 +277,6 @@ def _regression_net(encoder: str, x: dict[str, Any], n_actions: int) -> Any:
     obs_space = spaces.Dict(
         {k: spaces.Box(-np.inf, np.inf, tuple(v.shape[1:]), np.float32) for k, v in x.items()}
     )
-    keys = ("obs",) if encoder == "mlp" else ()
     extractor = SetObsExtractor(obs_space, set_key="users") if encoder == "set" else None
     width = extractor.features_dim if extractor is not None else x["obs"].shape[1]
     head = BlockQHead(width, [128, 128], torch.nn.ReLU, n_actions, SDQN_PLUS_BLOCKS, True, True)
@@ -288,7 +287,7 @@ def _regression_net(encoder: str, x: dict[str, Any], n_actions: int) -> Any:
             self.extractor, self.head = extractor, head
 
         def forward(self, batch: dict[str, Any]) -> Any:
-            return self.head(batch[keys[0]] if self.extractor is None else self.extractor(batch))
+            return self.head(batch["obs"] if self.extractor is None else self.extractor(batch))
 
     return Net()
 

@@ -75,6 +75,12 @@ def state_of_csi(
     return state
 
 
+def own_users_in_csi_order(acting_uav: int, csi: np.ndarray, serving: np.ndarray) -> np.ndarray:
+    """Indices of the acting UAV's users, weakest CSI first (the order of their slots in the state)."""
+    own = np.flatnonzero(serving == acting_uav)
+    return own[np.argsort(csi[own], kind="stable")]
+
+
 USER_ROW_FEATURES = ("dx", "dy", "dz", "csi", "valid")
 """Columns of :func:`own_user_rows`: the user's 3D offset from the UAV (in units of the offset scale), its
 CSI (as in the state), and 1 for a served user (0 for a padding row)."""
@@ -100,8 +106,7 @@ def own_user_rows(
     :param user_xy_m: user positions, shape (K, 2), m.
     :param scale_m: one unit per ``scale_m`` metres (``user_offset_scale_m``).
     """
-    own = np.flatnonzero(serving == acting_uav)
-    own = own[np.argsort(csi[own], kind="stable")]
+    own = own_users_in_csi_order(acting_uav, csi, serving)
     rows = np.zeros((capacity, len(USER_ROW_FEATURES)), dtype=np.float32)
     rows[: own.size, :2] = (user_xy_m[own] - uav_xyz_m[acting_uav, :2]) / scale_m
     rows[: own.size, 2] = -uav_xyz_m[acting_uav, 2] / scale_m
@@ -131,8 +136,7 @@ def user_offsets(
     :param csi: CSI features (K,), which fix the order.
     :param capacity: υ, the most users a UAV serves.
     """
-    own = np.flatnonzero(serving == acting_uav)
-    own = own[np.argsort(csi[own], kind="stable")]
+    own = own_users_in_csi_order(acting_uav, csi, serving)
     delta = user_xy_m[own] - uav_xyz_m[acting_uav, :2]  # [n_own, 2], m
     if scale_m is None:
         offsets = np.full((capacity, 2), 0.5, dtype=np.float32)
