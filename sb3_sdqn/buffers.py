@@ -136,6 +136,9 @@ class PerAgentReplayBuffer(DictReplayBuffer):
         the env's reward: every turn's reward enters every agent's sum, so a shaping term added there
         would credit agent i with the other agents' potential changes too. With it, a truncated
         episode drops every pending transition (the owner's next potential never came).
+    :param reward_key: an ``info`` key holding the turn's reward split by agent, shape (n_agents,); each
+        agent's own-turn sum then collects its own part only (a local reward: the other agents' users
+        leave its target), instead of the env's team reward. ``None``: the env's reward.
     Other arguments: as ``DictReplayBuffer``. With ``VecNormalize`` reward scaling, the (linear)
     scale and the clip apply to the sum R at sampling time.
     """
@@ -153,6 +156,7 @@ class PerAgentReplayBuffer(DictReplayBuffer):
         agent_key: str = "agent",
         shared: bool = False,
         potential_key: str | None = None,
+        reward_key: str | None = None,
     ) -> None:
         if optimize_memory_usage:
             raise ValueError("optimize_memory_usage=True: DictReplayBuffer does not support it; use False")
@@ -170,6 +174,8 @@ class PerAgentReplayBuffer(DictReplayBuffer):
         ]
         self.shared = bool(shared)
         self.potential_key = potential_key
+        self.reward_key = reward_key
+        self.n_agents = n_agents
         self._pending: list[dict[int, _Pending]] = [{} for _ in range(n_envs)]  # per env, by agent
         self.recent_agents: list[int] = []  # agents that acted since the last training round
         self.last_sampled_agent: int | None = None
@@ -214,15 +220,16 @@ class PerAgentReplayBuffer(DictReplayBuffer):
             row = slice(env, env + 1)
             view = {k: np.array(v[row]) for k, v in obs.items()}  # agent's view s_k, rows [1, ...]
             potential = self._potential(infos[env])  # Φ_agent(s_k)
+            rewards = self._rewards(infos[env], float(reward[env]))  # this turn's reward per agent
             pending = self._pending[env]
             own = pending.pop(agent, None)
             if own is not None:  # agent's previous turn: its next view is this one
                 own.reward += own.discount * potential - own.potential
                 self._complete(agent, own, view, done=False)
-            for other in pending.values():  # the other agents collect this turn's reward
-                other.reward += other.discount * float(reward[env])
+            for other_agent, other in pending.items():  # the other agents collect this turn's reward
+                other.reward += other.discount * rewards[other_agent]
                 other.discount *= self.gamma
-            pending[agent] = _Pending(view, np.array(action[row]), float(reward[env]), self.gamma, potential)
+            pending[agent] = _Pending(view, np.array(action[row]), rewards[agent], self.gamma, potential)
             if done[env]:
                 self._end_episode(env, {k: np.array(v[row]) for k, v in next_obs.items()}, infos[env])
 
@@ -248,6 +255,18 @@ class PerAgentReplayBuffer(DictReplayBuffer):
                 "the env must report the acting agent's potential at every step"
             )
         return float(info[self.potential_key])
+
+    def _rewards(self, info: dict[str, Any], reward: float) -> list[float]:
+        """This turn's reward of each agent: the team reward for all, or ``info[reward_key]``."""
+        if self.reward_key is None:
+            return [reward] * self.n_agents
+        parts = np.asarray(info.get(self.reward_key, ()), dtype=np.float64).reshape(-1)
+        if parts.shape != (self.n_agents,):
+            raise ValueError(
+                f"reward_key={self.reward_key!r}: info must hold one reward per agent, shape "
+                f"({self.n_agents},); got shape {parts.shape} (keys {sorted(info)})"
+            )
+        return parts.tolist()
 
     def _complete(self, agent: int, pending: _Pending, next_obs: dict[str, np.ndarray], done: bool) -> None:
         self.buffers[0 if self.shared else agent].add_transition(

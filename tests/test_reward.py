@@ -105,3 +105,17 @@ def test_agent_potential_is_the_acting_uavs_own_users_mean_rate_before_its_move(
         assert r_env == r  # the reward is untouched: the learner adds the shaping
     with pytest.raises(ValueError, match="agent_potential='own'"):
         UAVNomaEnv(agent_potential="own")
+
+
+def test_agent_rewards_split_the_reward_by_serving_uav():
+    """info["agent_rewards"][u] = reward_scale · Σ_{k∈C_u} R_k (kb/s) / 2^λ; the parts sum to r."""
+    env = UAVNomaEnv(duration_s=4.0, n_uavs=3, n_users=6, agent_rewards=True)
+    obs, _ = env.reset(seed=3)
+    rng = np.random.default_rng(2)
+    for _ in range(12):
+        serving = np.array(env.sim.serving)
+        obs, r, _, _, info = env.step(int(rng.choice(np.flatnonzero(obs["action_mask"]))))
+        kbps = info["user_rates_kbps"]
+        expected = [0.1 * kbps[serving == u].sum() / 2.0 ** info["qos_penalty"] for u in range(3)]
+        assert info["agent_rewards"] == pytest.approx(expected, rel=1e-12)
+        assert info["agent_rewards"].sum() == pytest.approx(r, rel=1e-12)

@@ -289,3 +289,25 @@ def test_agent_potential_missing_from_info_is_named():
     obs = {"obs": np.zeros((1, 1), np.float32), "agent": np.array([0])}
     with pytest.raises(ValueError, match="potential_key='agent_potential'"):
         buffer.add(obs, obs, np.array([0]), np.array([1.0]), np.array([False]), [{}])
+
+
+# ---------------------------------------------------------------------- local (per-agent) rewards
+def test_reward_key_gives_each_agent_its_own_part_of_every_turns_reward():
+    """R = r_k[i] + γ·r_{k+1}[i]: agent i collects its own part of each turn, not the team reward."""
+    from gymnasium import spaces
+
+    space = spaces.Dict({"obs": spaces.Box(0, 1, (1,), np.float32), "agent": spaces.Discrete(2)})
+    buffer = PerAgentReplayBuffer(
+        16, space, spaces.Discrete(2), "cpu", gamma=0.5, shared=True, reward_key="parts"
+    )
+    obs = {"obs": np.zeros((1, 1), np.float32), "agent": np.array([0])}
+    turns = [(0, [1.0, 10.0]), (1, [2.0, 20.0]), (0, [3.0, 30.0]), (1, [4.0, 40.0])]
+    for k, (agent, parts) in enumerate(turns):
+        obs = {**obs, "agent": np.array([agent])}
+        info = {"parts": np.array(parts)}
+        buffer.add(obs, obs, np.array([0]), np.array([sum(parts)]), np.array([k == 3]), [info])
+    rewards = buffer.buffers[0]._get_samples(np.arange(4)).rewards.flatten().tolist()
+    # agent 0, turn 0 → 2: 1 + ½·2 = 2; agent 1, turn 1 → 3: 20 + ½·30 = 35; at the end: 3 + ½·4 = 5; 40
+    assert rewards == [2.0, 35.0, 5.0, 40.0]
+    with pytest.raises(ValueError, match=r"reward_key='parts'.*shape \(2,\)"):
+        buffer.add(obs, obs, np.array([0]), np.array([1.0]), np.array([False]), [{"parts": np.ones(3)}])

@@ -138,6 +138,7 @@ class ScenarioConfig:
     the acting UAV's valid actions, or Φ = ``shaping_scale`` × the mean-channel reward of the current
     geometry. ``info["throughput_mb"]`` stays the true throughput."""
     shaping_gamma: float = 0.99
+    """γ_s of the shaping, per turn; equal to the learner's γ, the optimal policies are kept exactly."""
     agent_potential: str = "none"
     """``"own_mean_rate"``: ``info["agent_potential"]`` = Φ_u of the acting UAV u's turn state, before
     its move: ``shaping_scale`` × the mean-channel reward of u's own users (beyond the paper). The reward
@@ -146,7 +147,10 @@ class ScenarioConfig:
     shaping_scale: float = 1.0
     """``"mean_rate"`` only: Φ = shaping_scale · reward_scale · R̄(s), R̄ the mean-channel sum rate (kb/s)
     of the current positions and gears; 1/(1 − γ) makes Φ the return of keeping it."""
-    """γ_s of the shaping, per turn; equal to the learner's γ, the optimal policies are kept exactly."""
+    agent_rewards: bool = False
+    """Add ``info["agent_rewards"]``, shape (U,): the turn's reward before shaping split by serving UAV,
+    r_u = reward_scale · Σ_{k∈C_u} R_k[kb/s] / 2^λ (Σ_u r_u = r). For a learner that credits each UAV
+    with its own users' rate only (beyond the paper, MODEL.md §14); the reward itself is unchanged."""
     observe_agent_index: bool = False
     """Add a ``"agent"`` key (Discrete(U)) to the observation: the acting UAV (independent-DQN baseline)."""
     observe_cluster_size: bool = False

@@ -285,6 +285,9 @@ class UAVNomaEnv(gym.Env):
         }
         if agent_potential is not None:
             info["agent_potential"] = agent_potential
+        if cfg.agent_rewards:  # r split by serving UAV: the same λ, so the parts sum to r
+            own_rates = np.bincount(self._serving, weights=rates, minlength=cfg.n_uavs)
+            info["agent_rewards"] = cfg.reward_scale * (own_rates / 1e3) / 2.0**penalty
         terminated = False
         if u == cfg.n_uavs - 1:  # book R(t), then advance the world by Δt (MODEL.md §2)
             delivered = sum_rate * cfg.step_s
