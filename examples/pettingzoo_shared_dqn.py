@@ -13,7 +13,7 @@ and ``greedy`` references, and prints each one's mean episode throughput (Mb).
     nice -n 10 python examples/pettingzoo_shared_dqn.py                 # 21 600 turns (40 episodes), ~1.5 min
     nice -n 10 python examples/pettingzoo_shared_dqn.py --preset paper  # the paper's SDQN network
 
-``--preset plus`` (default) uses SDQN+'s ingredients (zoo_configs/sdqn_plus.yml, MODEL.md §14): the
+``--preset plus`` (default) uses SDQN+ v1's ingredients (zoo_configs/sdqn_plus_v1.yml, MODEL.md §14): the
 adapter's ``agent_key=True`` tells the own-turn replay buffer whose turn it is; ``--preset paper``
 uses zoo_configs/sdqn.yml's network and loss. Both shorten the warm-up and the ε schedule to the budget.
 """
@@ -30,7 +30,7 @@ from envs.uav_noma.policies import GreedyPolicy, RandomPolicy
 from sb3_sdqn import MaskedSharedDQN
 from sb3_sdqn.multiagent import SerializedAECEnv
 
-PLUS_ENV = {  # zoo_configs/sdqn_plus.yml env_kwargs, less observe_agent_index (the adapter adds "agent")
+PLUS_ENV = {  # zoo_configs/sdqn_plus_v1.yml env_kwargs, less observe_agent_index (the adapter adds "agent")
     "observe_user_offsets": True,
     "user_offset_scale_m": 50.0,
     "observe_cluster_size": True,

@@ -68,7 +68,7 @@ from experiments.registry import (
     REGIME_FIGURES,
     REGIME_TEXT,
     SDQN,
-    SDQN_PLUS,
+    SDQN_PLUS_V1,
     SPECS,
     budget_text,
     claim_in_regime,
@@ -505,13 +505,14 @@ def figure_f7(results: Results, out: Path) -> FigureInfo:
     _write_csv(ablation, out / "F7_ablation.csv")
     ladder = ladder_table(results)
     _write_csv(ladder, out / "ladder.csv")
-    for key in (*F7_ABLATIONS, *(ladder_key(r) for r in LADDER if ladder_key(r) != SDQN_PLUS)):
+    for key in (*F7_ABLATIONS, *(ladder_key(r) for r in LADDER if ladder_key(r) != SDQN_PLUS_V1)):
         counts[key] = len(results.get(key))
     caption = (
         "**F7.** Evaluation throughput vs training episode of SDQN+ (zoo_configs/sdqn_plus.yml: "
-        "own-turn bootstrapping, a branching dueling head, users' offsets at 1 per 50 m, cluster size and "
-        "time-to-go in the state, action-mean potential shaping, Double DQN, Huber loss; MODEL.md §14), "
-        "SDQN+ with the mean-rate potential instead, the paper's SDQN and MaskablePPO; horizontal "
+        "own-turn bootstrapping, a branching dueling head, users' offsets at 1 per 50 m and a set encoder "
+        "of the own users, cluster size and time-to-go in the state, a per-agent potential on own turns, "
+        "Double DQN, Huber loss; MODEL.md §14), SDQN+ v1 (zoo_configs/sdqn_plus_v1.yml: action-mean "
+        "shaping, no set encoder) and its candidates, the paper's SDQN and MaskablePPO; horizontal "
         "lines: circular, random and greedy on the same episodes. Scenario: "
         f"{scenario_text(SDQN)}. {budget}. {_seed_text({k: counts[k] for k in F7_LEARNED})}. Learned: "
         f"mean over training seeds, band {stats.INTERVAL_METHOD}; references: 95 % bootstrap CI over the "

@@ -361,7 +361,8 @@ def share_row(key: str, runs: Sequence[RunData], greedy: Sequence[RunData]) -> d
 
 
 def ablation_table(results: Results) -> pd.DataFrame:
-    """SDQN+, the paper's SDQN and SDQN+ with one ingredient removed: final throughput and share of greedy."""
+    """SDQN+, its candidates, SDQN+ v1 with one ingredient replaced or removed, and the paper's SDQN: final
+    throughput and share of greedy."""
     greedy = results.get(GREEDY)
     keys = (SDQN_PLUS, *F7_ABLATIONS, SDQN)
     return pd.DataFrame([share_row(k, results.get(k), greedy) for k in keys])

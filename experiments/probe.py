@@ -20,7 +20,6 @@ from typing import Any
 
 import gymnasium as gym
 import torch
-import yaml
 from stable_baselines3.common.callbacks import BaseCallback
 
 import envs  # noqa: F401  (registers UAVNoma-v0)
@@ -29,14 +28,19 @@ from experiments.registry import ENV_ID, ROOT
 from sb3_sdqn import MaskedSharedDQN
 
 N_VALIDATION = 10
+BASE_ALGO = "sdqn_plus"
+"""The config a probe's overrides apply to (``zoo_configs/sdqn_plus.yml``; records before 2026-12-17 without
+a ``base`` field used the file now called ``sdqn_plus_v1.yml``)."""
 N_POINTS = 4
 OUT = ROOT / "results" / "probes" / "probes.jsonl"
 
 
 def probe_config(overrides: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
     """(hyperparameters, env_kwargs) of zoo_configs/sdqn_plus.yml with ``overrides`` merged."""
+    from sb3_sdqn.zoo import config_path, read_config
+
     overrides = dict(overrides)
-    hp = yaml.safe_load((ROOT / "zoo_configs" / "sdqn_plus.yml").read_text())[ENV_ID]
+    hp = read_config(config_path(BASE_ALGO), ENV_ID)  # its ``base`` resolved, as training reads it
     for key in ("n_timesteps", "env_wrapper", "callback"):
         hp.pop(key)
     env_kwargs = {**hp.pop("env_kwargs"), **overrides.pop("env", {})}
@@ -68,7 +72,8 @@ def run_probe(name: str, turns: int, seed: int, overrides: dict[str, Any], greed
     curve: list[float] = []
     started = time.time()
     model.learn(turns, callback=_Validate(turns // N_POINTS, env_kwargs, curve))
-    record = {"name": name, "seed": seed, "turns": turns, "overrides": overrides, "curve": curve}
+    record = {"name": name, "base": BASE_ALGO, "seed": seed, "turns": turns, "overrides": overrides}
+    record["curve"] = curve
     record["wall_s"] = round(time.time() - started)
     if greedy:
         result = evaluate("greedy", env_kwargs, N_VALIDATION, seeds=VALIDATION_SEEDS)

@@ -40,7 +40,12 @@ F2_FRACTIONS = (1 / 3, 5 / 6)
 """F2's checkpoints: episodes 100 and 250 of 300 (paper §V), scaled to the budget."""
 DIAGNOSTIC_SEEDS = 3
 """Seeds of a D1 diagnostic run: enough for a CI; they explain a result, they are not a claim."""
-DQN_FAMILY = ("sdqn", "mutual", "sdqn2d", "sdqn_nomask", "sdqn_oma", "sdqn_norecluster", "dqn", "sdqn_plus")
+SDQN_PLUS_V1_ALGO = "sdqn_plus_v1"
+"""zoo_configs/sdqn_plus_v1.yml: the first SDQN+, the base of the candidates, the ablations and the ladder."""
+DQN_FAMILY = (
+    "sdqn", "mutual", "sdqn2d", "sdqn_nomask", "sdqn_oma", "sdqn_norecluster", "dqn", "sdqn_plus",
+    SDQN_PLUS_V1_ALGO,
+)  # fmt: skip
 
 
 # ---------------------------------------------------------------------- run keys
@@ -148,7 +153,8 @@ SDQN_NO_FADING = run_key("D1", "sdqn_no_fading")
 SDQN_BANDIT = run_key("D1", "sdqn_bandit")
 GREEDY_NO_FADING = run_key("D1", "greedy_no_fading")
 # Beyond the paper: SDQN+, its ladder and its ablations (docs/RESULTS.md, "What makes SDQN learn").
-SDQN_PLUS = run_key("F7", "sdqn_plus")
+SDQN_PLUS = run_key("F7", "sdqn_plus")  # zoo_configs/sdqn_plus.yml, the current SDQN+
+SDQN_PLUS_V1 = run_key("F7", "sdqn_plus_v1")  # zoo_configs/sdqn_plus_v1.yml: the ablations' and ladder's base
 GREEDY_ONE_MAP_NO_FADING = run_key("L", "greedy_one_map_no_fading")
 GREEDY_ONE_MAP = run_key("L", "greedy_one_map")
 
@@ -287,14 +293,14 @@ LADDER_GREEDY = {"L0": GREEDY_ONE_MAP_NO_FADING, "L1": GREEDY_ONE_MAP, "L2": GRE
 """The greedy reference on each rung's env (γ does not change a one-step look-ahead)."""
 SDQN_PLUS_HEAD = {"net_arch": [128, 128], "action_blocks": [[7, 1], [7, 3], [7, 9], [7, 9], [7, 9]]}
 SDQN_PLUS_ABLATIONS: dict[str, tuple[str, dict[str, Any], dict[str, Any]]] = {
-    # variant: (ingredient removed, hyperparameter overrides, env overrides); zoo_configs/sdqn_plus.yml
+    # variant: (ingredient removed, hyperparameter overrides, env overrides); zoo_configs/sdqn_plus_v1.yml
     "no_shaping": ("the action-mean shaping", {}, {"reward_shaping": "none"}),
     "no_own_turn": ("own-turn bootstrapping", {"bootstrap": "next_turn"}, {}),
     "no_branching": ("action branching", {"policy_kwargs": {**SDQN_PLUS_HEAD, "dueling": True}}, {}),
     "no_dueling": ("the dueling head", {"policy_kwargs": {**SDQN_PLUS_HEAD, "branching": True}}, {}),
     "no_user_offsets": ("users' offsets in the state", {}, {"observe_user_offsets": False}),
 }
-"""One ingredient of SDQN+ removed at a time (the ablation table of docs/RESULTS.md)."""
+"""One ingredient of SDQN+ v1 removed at a time (the ablation table of docs/RESULTS.md)."""
 SDQN_PLUS_CANDIDATES: dict[str, tuple[str, dict[str, Any], dict[str, Any]]] = {
     # variant: (what replaces an ingredient, hyperparameter overrides, env overrides)
     "mean_rate": (
@@ -307,50 +313,51 @@ SDQN_PLUS_CANDIDATES: dict[str, tuple[str, dict[str, Any], dict[str, Any]]] = {
         {"policy_kwargs": {**SDQN_PLUS_HEAD, "branching": True, "dueling": True, "set_key": "users"}},
         {"reward_shaping": "mean_rate", "shaping_scale": 50.0, "observe_user_set": True},
     ),
-    "agent_potential_set": (
-        "a per-agent potential on own turns (Φ_u = the own users' mean-channel reward / (1 − γ)) and a "
-        "set encoder of the own users",
-        {
-            "policy_kwargs": {**SDQN_PLUS_HEAD, "branching": True, "dueling": True, "set_key": "users"},
-            "replay_buffer_kwargs": {"potential_key": "agent_potential"},
-        },
-        {
-            "reward_shaping": "none",
-            "agent_potential": "own_mean_rate",
-            "shaping_scale": 50.0,
-            "observe_user_set": True,
-        },
+}
+"""SDQN+ v1 with one ingredient replaced by a candidate chosen on validation episodes (MODEL.md §14).
+
+The candidate that won (a per-agent potential and a set encoder, 3 seeds ``F7/sdqn_plus_agent_potential_set``,
+moved to ``F7/sdqn_plus``: the same configuration) is zoo_configs/sdqn_plus.yml (:data:`SDQN_PLUS`)."""
+SDQN_PLUS_NEXT: dict[str, tuple[str, dict[str, Any], dict[str, Any]]] = {
+    # variant: (what is added, hyperparameter overrides, env overrides); zoo_configs/sdqn_plus.yml
+    "local_reward": (
+        "a local reward (each UAV's own-turn sum collects its own users' part of every turn's reward)",
+        {"replay_buffer_kwargs": {"potential_key": "agent_potential", "reward_key": "agent_rewards"}},
+        {"agent_rewards": True},
     ),
 }
-"""SDQN+ with one ingredient replaced by a candidate chosen on validation episodes (MODEL.md §14)."""
+"""SDQN+ (zoo_configs/sdqn_plus.yml) with one candidate added, chosen on validation episodes (§14)."""
 
 
 def ladder_key(rung: str) -> str:
-    """The run of one rung of :data:`LADDER`: its own ``L/`` run, or SDQN+ itself on the default scenario."""
+    """The run of one rung of :data:`LADDER`: its own ``L/`` run, or SDQN+ v1 itself (default scenario)."""
     _, params, env_kwargs = LADDER[rung]
-    if not params and not env_kwargs:  # the default scenario: F7/sdqn_plus itself
-        return SDQN_PLUS
+    if not params and not env_kwargs:  # the default scenario: F7/sdqn_plus_v1 itself
+        return SDQN_PLUS_V1
     return run_key("L", f"sdqn_plus_{rung}")
 
 
 def sdqn_plus_key(name: str) -> str:
-    """The run of SDQN+ with one of :data:`SDQN_PLUS_CANDIDATES` or :data:`SDQN_PLUS_ABLATIONS`."""
-    if name not in SDQN_PLUS_CANDIDATES and name not in SDQN_PLUS_ABLATIONS:
-        raise ValueError(f"name={name!r} is invalid: expected a key of SDQN_PLUS_CANDIDATES or _ABLATIONS")
+    """The run of SDQN+ v1 with one of :data:`SDQN_PLUS_CANDIDATES` or :data:`SDQN_PLUS_ABLATIONS`, or of
+    SDQN+ with one of :data:`SDQN_PLUS_NEXT`."""
+    if name not in {**SDQN_PLUS_CANDIDATES, **SDQN_PLUS_ABLATIONS, **SDQN_PLUS_NEXT}:
+        raise ValueError(
+            f"name={name!r} is invalid: expected a key of SDQN_PLUS_CANDIDATES, _ABLATIONS or _NEXT"
+        )
     return run_key("F7", f"sdqn_plus_{name}")
 
 
 def _ladder_specs() -> list[RunSpec]:
     specs = []
     for rung, (adds, params, env_kwargs) in LADDER.items():
-        if ladder_key(rung) == SDQN_PLUS:  # trained once, under F7
+        if ladder_key(rung) == SDQN_PLUS_V1:  # trained once, under F7
             continue
         specs.append(
             RunSpec.at(
                 ladder_key(rung),
-                f"SDQN+, {rung}: {adds}",
+                f"SDQN+ v1, {rung}: {adds}",
                 "train",
-                "sdqn_plus",
+                SDQN_PLUS_V1_ALGO,
                 params=params,
                 env_kwargs=env_kwargs,
                 seeds="diagnostic",
@@ -367,13 +374,26 @@ def _ladder_specs() -> list[RunSpec]:
 
 def _f7_specs() -> list[RunSpec]:
     specs = [RunSpec.at(SDQN_PLUS, "SDQN+", "train", "sdqn_plus")]
+    for name, (added, params, env_kwargs) in SDQN_PLUS_NEXT.items():
+        specs.append(
+            RunSpec.at(
+                sdqn_plus_key(name),
+                f"SDQN+ with {added}",
+                "train",
+                "sdqn_plus",
+                params=params,
+                env_kwargs=env_kwargs,
+                smoke=False,
+            )
+        )
+    specs.append(RunSpec.at(SDQN_PLUS_V1, "SDQN+ v1", "train", SDQN_PLUS_V1_ALGO))
     for name, (replaced, params, env_kwargs) in SDQN_PLUS_CANDIDATES.items():
         specs.append(
             RunSpec.at(
                 sdqn_plus_key(name),
-                f"SDQN+ with {replaced}",
+                f"SDQN+ v1 with {replaced}",
                 "train",
-                "sdqn_plus",
+                SDQN_PLUS_V1_ALGO,
                 params=params,
                 env_kwargs=env_kwargs,
                 smoke=False,
@@ -383,9 +403,9 @@ def _f7_specs() -> list[RunSpec]:
         specs.append(
             RunSpec.at(
                 sdqn_plus_key(name),
-                f"SDQN+ without {removed}",
+                f"SDQN+ v1 without {removed}",
                 "train",
-                "sdqn_plus",
+                SDQN_PLUS_V1_ALGO,
                 params=params,
                 env_kwargs=env_kwargs,
                 smoke=False,
@@ -452,10 +472,13 @@ F1_KEYS = (SDQN, SDQN_OMA, SDQN_LR_HIGH, SDQN_OMA_LR_HIGH)
 F3_KEYS = (SDQN, SDQN_NORECLUSTER, MUTUAL)
 F5_LEARNED = (DQN, SDQN2D, MUTUAL, SDQN_NOMASK, SDQN, MASKPPO)
 F5_REFERENCES = (CIRCULAR, GREEDY, RANDOM)
-F7_LEARNED = (SDQN, MASKPPO, SDQN_PLUS, *(sdqn_plus_key(name) for name in SDQN_PLUS_CANDIDATES))
+F7_LEARNED = (
+    SDQN, MASKPPO, SDQN_PLUS, SDQN_PLUS_V1,
+    *(sdqn_plus_key(n) for n in (*SDQN_PLUS_NEXT, *SDQN_PLUS_CANDIDATES)),
+)  # fmt: skip
 F7_REFERENCES = (CIRCULAR, RANDOM, GREEDY)
 F7_ABLATIONS = tuple(key for key in _keys_of("F7") if key != SDQN_PLUS)
-"""SDQN+ with one ingredient replaced (the candidates) or removed (the ablations), in table order."""
+"""SDQN+'s candidates, SDQN+ v1, and v1 with one ingredient replaced or removed, in table order."""
 
 _GENERALIZATION_FIGURE_RUNS: dict[str, tuple[str, ...]] = {
     "F1": F1_KEYS,
@@ -465,7 +488,7 @@ _GENERALIZATION_FIGURE_RUNS: dict[str, tuple[str, ...]] = {
     "F5": (CIRCULAR, DQN, SDQN2D, MUTUAL, SDQN_NOMASK, SDQN, MASKPPO, GREEDY, RANDOM),
     "F6": (OUTAGE,),
     "D1": (SDQN, SDQN_USER_OFFSETS, SDQN_NO_FADING, GREEDY_NO_FADING, SDQN_BANDIT),
-    "L": (*_keys_of("L"), SDQN_PLUS, GREEDY),
+    "L": (*_keys_of("L"), SDQN_PLUS_V1, GREEDY),
     "F7": (*_keys_of("F7"), SDQN, MASKPPO, GREEDY, CIRCULAR, RANDOM),
     "T1": (
         SDQN,

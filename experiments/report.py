@@ -666,10 +666,11 @@ def _sdqn_plus_section(
         f"({plus['n_seeds']} seed(s)); the paper's SDQN: {_fmt_final(paper)} Mb, {_fmt_share(paper)}. "
         + ("**The goal is not reached.**" if not plus["share_of_greedy"] >= 0.8 else "The goal is reached."),
         "",
-        "The ladder (MODEL.md §14.2; each rung adds one difficulty; final throughput, mean and 95 % CI over "
-        "seeds, and its share of greedy on the same env):",
+        "The ladder of SDQN+ v1 (`zoo_configs/sdqn_plus_v1.yml`, MODEL.md §14.2; each rung adds one "
+        "difficulty; final throughput, mean and 95 % CI over seeds, and its share of greedy on the same "
+        "env):",
         "",
-        "| rung | adds | SDQN+ (Mb) | seeds | greedy (Mb) | share of greedy |",
+        "| rung | adds | SDQN+ v1 (Mb) | seeds | greedy (Mb) | share of greedy |",
         "|---|---|---|---|---|---|",
     ]
     for row in info.extra["ladder"]:
@@ -690,8 +691,10 @@ def _sdqn_plus_section(
         ]
     lines += [
         "",
-        "The ablation (one ingredient removed at a time; default scenario; data "
-        "[`figures/F7_ablation.csv`](figures/F7_ablation.csv)):",
+        "The ablation (default scenario; data [`figures/F7_ablation.csv`](figures/F7_ablation.csv)): SDQN+, "
+        "SDQN+ with a candidate added, SDQN+ v1 (`zoo_configs/sdqn_plus_v1.yml`, the first SDQN+), v1 with "
+        "one ingredient replaced by a candidate (the two that won, a set encoder and a per-agent "
+        "potential, are SDQN+) or removed, and the paper's SDQN:",
         "",
         "| variant | final throughput (Mb) [95 % CI] | seeds | share of greedy [95 % CI] |",
         "|---|---|---|---|",

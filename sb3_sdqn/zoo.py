@@ -62,7 +62,9 @@ from sb3_sdqn.independent import IndependentDQN
 from sb3_sdqn.policies import ObsKeysExtractor
 from sb3_sdqn.ppo import MaskedObsPPO
 
-SHARED_DQN_NAMES = ("sdqn", "mutual", "sdqn2d", "sdqn_nomask", "sdqn_oma", "sdqn_norecluster", "sdqn_plus")
+SHARED_DQN_NAMES = (
+    "sdqn", "mutual", "sdqn2d", "sdqn_nomask", "sdqn_oma", "sdqn_norecluster", "sdqn_plus", "sdqn_plus_v1"
+)  # fmt: skip
 """The experiments that train ``MaskedSharedDQN`` (each has its ``zoo_configs/<name>.yml``)."""
 
 ALGO_CLASSES: dict[str, type[BaseAlgorithm]] = {

@@ -538,5 +538,5 @@ def test_ladder_rungs_add_one_difficulty_each() -> None:
     assert (l0.params, l0.env_kwargs) == ({"gamma": 0.0}, {"fading": False, "map_seed": 7})
     assert (l1.params, l1.env_kwargs) == ({"gamma": 0.0}, {"map_seed": 7})
     assert (l2.params, l2.env_kwargs) == ({}, {"map_seed": 7})
-    assert "sdqn_plus_L3" not in rungs and "F7/sdqn_plus" in registry.FIGURE_RUNS["L"]  # L3 is SDQN+ itself
-    assert all(s.algo == "sdqn_plus" for s in rungs.values())
+    assert "sdqn_plus_L3" not in rungs and "F7/sdqn_plus_v1" in registry.FIGURE_RUNS["L"]  # L3: v1 itself
+    assert all(s.algo == "sdqn_plus_v1" for s in rungs.values())

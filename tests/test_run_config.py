@@ -85,7 +85,7 @@ EXPECTED: dict[str, dict[str, Any]] = {
     "sdqn_nomask": {**PAPER_DQN, "env_kwargs": {"action_masking": False}},
     "sdqn_oma": {**PAPER_DQN, "env_kwargs": {"access": "oma"}},
     "sdqn_norecluster": {**PAPER_DQN, "env_kwargs": {"recluster_interval_s": None}},
-    "sdqn_plus": {
+    "sdqn_plus_v1": {
         "n_timesteps": 162000,
         "policy": "MaskedDQNPolicy",
         "policy_kwargs": {
@@ -138,6 +138,19 @@ EXPECTED: dict[str, dict[str, Any]] = {
         "callback": METRICS,
     },
 }
+# SDQN+ = v1 with a set encoder and the per-agent potential instead of the action-mean shaping.
+EXPECTED["sdqn_plus"] = {
+    **EXPECTED["sdqn_plus_v1"],
+    "policy_kwargs": {**EXPECTED["sdqn_plus_v1"]["policy_kwargs"], "set_key": "users"},
+    "replay_buffer_kwargs": {"potential_key": "agent_potential"},
+    "env_kwargs": {
+        **EXPECTED["sdqn_plus_v1"]["env_kwargs"],
+        "reward_shaping": "none",
+        "agent_potential": "own_mean_rate",
+        "shaping_scale": 50.0,
+        "observe_user_set": True,
+    },
+}
 
 
 def test_every_algo_has_a_config_and_a_class():
@@ -162,8 +175,10 @@ def test_the_dqn_family_writes_the_paper_hyperparameters_once():
     """Every DQN-family file but sdqn.yml is sdqn.yml plus its env_kwargs (SDQN+ has its own values)."""
     for algo in EXPECTED:
         section = yaml.safe_load(config_path(algo).read_text())[ENV_ID]
-        if algo in ("sdqn", "sdqn_plus", "maskppo"):
+        if algo in ("sdqn", "sdqn_plus_v1", "maskppo"):
             assert "base" not in section
+        elif algo == "sdqn_plus":
+            assert section["base"] == "sdqn_plus_v1.yml"
         else:
             assert section == {"base": "sdqn.yml", "env_kwargs": EXPECTED[algo]["env_kwargs"]}, algo
 

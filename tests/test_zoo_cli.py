@@ -52,7 +52,7 @@ EXPECTED_ENV_KWARGS = {
     "sdqn_nomask": {"action_masking": False},
     "sdqn_oma": {"access": "oma"},
     "sdqn_norecluster": {"recluster_interval_s": None},
-    "sdqn_plus": {
+    "sdqn_plus_v1": {
         "observe_agent_index": True,
         "observe_user_offsets": True,
         "user_offset_scale_m": 50.0,
@@ -60,6 +60,18 @@ EXPECTED_ENV_KWARGS = {
         "observe_time_to_go": True,
         "reward_shaping": "action_mean",
         "shaping_gamma": 0.98,
+    },
+    "sdqn_plus": {
+        "observe_agent_index": True,
+        "observe_user_offsets": True,
+        "user_offset_scale_m": 50.0,
+        "observe_cluster_size": True,
+        "observe_time_to_go": True,
+        "reward_shaping": "none",
+        "shaping_gamma": 0.98,
+        "agent_potential": "own_mean_rate",
+        "shaping_scale": 50.0,
+        "observe_user_set": True,
     },
     "maskppo": {},
 }
@@ -235,7 +247,7 @@ def test_dqn_family_configs_differ_only_by_env_kwargs():
         return {k: v for k, v in hp.items() if k != "env_kwargs"}
 
     reference = without_env_kwargs("sdqn")
-    for algo in (a for a in DQN_FAMILY if a != "sdqn_plus"):
+    for algo in (a for a in DQN_FAMILY if not a.startswith("sdqn_plus")):
         assert without_env_kwargs(algo) == reference, algo
     maskppo = without_env_kwargs("maskppo")
     assert (maskppo["callback"], maskppo["env_wrapper"]) == (reference["callback"], reference["env_wrapper"])
