@@ -15,11 +15,31 @@ through ``sb3_sdqn.train.main`` (what ``make train`` / ``python -m sb3_sdqn.trai
 own flags; evaluation is :mod:`experiments.evaluation` on the saved checkpoints. There is no second
 training loop. ``python -m experiments.campaign --worker <run folder>`` redoes one run by hand.
 
-Concurrency: ``-j N`` keeps N worker processes busy (one torch thread each); several campaign processes
-(or machines sharing the folder) may run at the same time: each run is claimed with an exclusive lock
-file, so no run is done twice. A lock left by a killed campaign on this host (its pid is gone) is broken
-automatically; one from another host needs ``--force``. Ctrl-C or SIGTERM stops the workers and frees
-their runs; an unfinished run restarts from scratch next time (a paper-budget run is minutes long).
+Concurrency: ``-j N`` keeps N runs in flight (one core and one torch thread each) on a backend:
+
+- ``--backend local`` (the default): N long-lived worker processes on this machine, each writing its
+  run's folder itself. Several campaign processes (or machines sharing the folder) may run at the same
+  time: each run is claimed with an exclusive lock file, so no run is done twice. A lock left by a
+  killed campaign on this host (its pid is gone) is broken automatically; one from another host needs
+  ``--force``. A worker process that dies fails its run (``FAILED``); the next campaign redoes it.
+- ``--backend ray [--address auto|<host:port>|ray://<host:port>]``: every run is a Ray task
+  (``num_cpus=1``) on a local Ray instance of N CPUs (no ``--address``) or on an existing cluster. The
+  task does the run in a private temporary folder of whichever node runs it and returns the run's files
+  (result CSVs, ``worker.log``, rl-zoo3's ``logs/`` with the kept model zips, ``meta.json``) to this
+  process, the driver, which writes them into the run's folder and writes ``DONE`` itself, last. So the
+  workers need no access to the results folder (no shared filesystem), and a run is done only once its
+  files are here. Chosen over running the worker on a shared folder because it is the same code path on
+  one machine and on a cluster, and a worker that dies half-way cannot leave anything in the results: a
+  task whose worker process dies (killed, out of memory, node lost) is retried by Ray
+  (:data:`RAY_MAX_RETRIES` times), a Python error in the run is not retried and fails the run as with the
+  local pool. The lock-file protocol is the local pool's: Ray workers never see a lock, the driver alone
+  claims each run with one (so a Ray campaign and local ones may share a folder on the driver's
+  machine). Every node needs this project installed (``pip install 'sb3-sdqn[cluster]'``, the same
+  version); ``spec.json`` and ``meta.json`` name the driver's folder, the run's ``logs/*/args.yml``
+  (rl-zoo3's) the node's temporary one.
+
+Ctrl-C or SIGTERM stops the workers (cancels the Ray tasks) and frees their runs; an unfinished run
+restarts from scratch next time (a paper-budget run is minutes long).
 """
 
 from __future__ import annotations
@@ -27,19 +47,23 @@ from __future__ import annotations
 import argparse
 import contextlib
 import dataclasses
+import importlib.util
+import json
 import os
 import platform
 import signal
 import socket
 import sys
+import tempfile
 import time
 import traceback
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from concurrent.futures import Future
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
-from experiments.launch import make_spec_json
+from experiments.launch import make_spec_json, train_command
 from experiments.registry import (
     DIAGNOSTIC_SEEDS,
     ENV_ID,
@@ -54,7 +78,10 @@ from experiments.registry import (
     budget_for,
 )
 from experiments.results import (
+    DONE,
     LOGS,
+    META,
+    SPEC,
     WORKER_LOG,
     Run,
     append_campaign_log,
@@ -78,6 +105,12 @@ from experiments.results import (
 
 PROGRESS_REFRESH_S = 10.0
 """The campaign's progress bar (stderr) is redrawn at least this often."""
+BACKENDS = ("local", "ray")
+"""Where the runs execute: this machine's process pool, or Ray tasks (``--backend``)."""
+RAY_MAX_RETRIES = 2
+"""A Ray task whose worker process dies is retried this many times before its run fails."""
+WORKER_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "PYTHONUNBUFFERED": "1"}
+"""Every worker's environment: one thread each (set before torch is imported), unbuffered logs."""
 
 
 # ---------------------------------------------------------------------- choosing runs
@@ -368,7 +401,41 @@ def _finish(run: Run, folder: Path, ok: bool, wall_s: float, error: str = "") ->
         release(folder)
 
 
-class _Pool:
+class Backend(Protocol):
+    """Where runs execute: :meth:`submit` a claimed run's folder (its ``spec.json`` written), wait on the
+    future it gives, then :meth:`result` says whether the run is done (its ``DONE`` written) and why not."""
+
+    def submit(self, folder: Path) -> Future: ...
+
+    def result(self, future: Future) -> tuple[bool, str]: ...
+
+    def close(self, interrupted: bool) -> None: ...
+
+
+def check_backend(backend: str, address: str | None = None) -> None:
+    """Reject a backend this process cannot use, before any work: a ValueError naming the bad value."""
+    if backend not in BACKENDS:
+        raise ValueError(f"backend={backend!r} is invalid: expected one of {list(BACKENDS)}")
+    if address is not None and backend != "ray":
+        raise ValueError(
+            f"address={address!r} is invalid with backend={backend!r}: an address is a Ray cluster's, "
+            "expected backend 'ray' (or no address)"
+        )
+    if address is not None and not address.strip():
+        raise ValueError(f"address={address!r} is invalid: expected 'auto', '<host>:<port>' or 'ray://...'")
+    if backend == "ray" and importlib.util.find_spec("ray") is None:
+        raise ValueError(
+            "backend='ray' is invalid here: ray is not installed; expected "
+            "`pip install 'sb3-sdqn[cluster]'` (ray==2.60.0) or backend 'local'"
+        )
+
+
+def make_backend(backend: str, jobs: int, address: str | None = None) -> Backend:
+    check_backend(backend, address)
+    return _RayPool(jobs, address) if backend == "ray" else _LocalPool(jobs)
+
+
+class _LocalPool:
     """``jobs`` long-lived, spawned worker processes; a dead one is replaced by a fresh pool."""
 
     def __init__(self, jobs: int) -> None:
@@ -383,10 +450,10 @@ class _Pool:
 
         return ProcessPoolExecutor(max_workers=self.jobs, mp_context=self.context, initializer=_pool_init)
 
-    def submit(self, folder: Path) -> Any:
+    def submit(self, folder: Path) -> Future:
         return self.executor.submit(_pool_task, str(folder))
 
-    def result(self, future: Any) -> tuple[bool, str]:
+    def result(self, future: Future) -> tuple[bool, str]:
         from concurrent.futures.process import BrokenProcessPool
 
         try:
@@ -403,6 +470,116 @@ class _Pool:
         self.executor.shutdown(wait=not interrupted, cancel_futures=True)
 
 
+def _relocated(spec: Mapping[str, Any], folder: Path) -> dict[str, Any]:
+    """``spec`` with its training logs in ``folder/logs`` (the run's folder is elsewhere: on the driver)."""
+    if spec["kind"] != "train":
+        return dict(spec)
+    old, new = spec["train"]["log_folder"], str(folder / LOGS)
+    argv = [new if arg == old else arg for arg in spec["train_argv"]]
+    train = {**spec["train"], "log_folder": new}
+    return {**spec, "train": train, "train_argv": argv, "train_command": train_command(argv)}
+
+
+def detached_task(spec: Mapping[str, Any]) -> tuple[bool, dict[str, bytes]]:
+    """Do the run ``spec`` in a temporary folder; its files (relative path → bytes) and whether it is done.
+
+    What a Ray task runs, on any node: the worker of the local pool (:func:`_pool_task`), in a folder of
+    its own, so the node needs no access to the results folder.
+    """
+    os.environ.update(WORKER_ENV)
+    os.environ.setdefault("SB3_SDQN_TRACEBACK", "1")
+    _pool_init()
+    with tempfile.TemporaryDirectory(prefix="sb3-sdqn-run-") as tmp:
+        folder = Path(tmp)
+        write_spec(folder, _relocated(spec, folder))
+        ok = _pool_task(str(folder)) and is_done(folder)
+        files = {
+            p.relative_to(folder).as_posix(): p.read_bytes()
+            for p in sorted(folder.rglob("*"))
+            if p.is_file() and p.name not in (SPEC, DONE)  # the driver's spec stays; DONE: the driver's
+        }
+    return ok, files
+
+
+def _write_returned(folder: Path, spec: Mapping[str, Any], ok: bool, files: Mapping[str, bytes]) -> None:
+    """Write a Ray task's files into the run's ``folder``; a done run's ``meta.json`` and ``DONE`` last."""
+    import shutil
+
+    remove_outputs(folder)  # an earlier attempt's files never mix with these
+    shutil.rmtree(folder / LOGS, ignore_errors=True)
+    root = folder.resolve()
+    for name, data in files.items():
+        path = (folder / name).resolve()
+        if root not in path.parents:
+            raise RuntimeError(f"{folder}: a task returned the file {name!r}, outside its run folder")
+        if name != META:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_bytes(data)
+    if ok and META in files:
+        meta = json.loads(files[META])
+        meta.update(spec)  # the driver's paths, not the node's temporary ones
+        mark_done(folder, meta)
+
+
+class _RayPool:
+    """Every run a Ray task (:func:`detached_task`); the driver writes what it returns.
+
+    Joins the Ray instance of this process if there is one (left running at :meth:`close`), else starts
+    one: local with ``jobs`` CPUs, or connected to the cluster at ``address``. ``task`` replaces
+    :func:`detached_task` (a test's wrapper around it).
+    """
+
+    def __init__(
+        self,
+        jobs: int,
+        address: str | None = None,
+        task: Callable[[Mapping[str, Any]], tuple[bool, dict[str, bytes]]] = detached_task,
+    ) -> None:
+        import ray
+
+        self.owned = not ray.is_initialized()
+        if self.owned:
+            if address is None:
+                ray.init(num_cpus=jobs, include_dashboard=False)
+            else:
+                ray.init(address=address)
+        # max_retries: the task is redone when its worker process dies; retry_exceptions=False: a Python
+        # error is the run's own failure (it is caught in the task and reported in worker.log anyway).
+        self.remote = ray.remote(num_cpus=1, max_retries=RAY_MAX_RETRIES, retry_exceptions=False)(task)
+        self.in_flight: dict[Future, tuple[Any, Path, dict[str, Any]]] = {}
+
+    def submit(self, folder: Path) -> Future:
+        spec = read_spec(folder)
+        ref = self.remote.remote(spec)
+        future = ref.future()
+        self.in_flight[future] = (ref, folder, spec)
+        return future
+
+    def result(self, future: Future) -> tuple[bool, str]:
+        from ray.exceptions import RayError
+
+        _, folder, spec = self.in_flight.pop(future)
+        try:
+            ok, files = future.result()
+        except RayError as exc:  # its worker died RAY_MAX_RETRIES + 1 times, or the task itself failed
+            error = f"ray task failed ({type(exc).__name__}, after up to {RAY_MAX_RETRIES} retries): {exc}"
+            _write_returned(folder, spec, False, {WORKER_LOG: (error + "\n").encode()})
+            return False, error.splitlines()[0]
+        _write_returned(folder, spec, ok, files)
+        return ok, ""
+
+    def close(self, interrupted: bool) -> None:
+        import ray
+
+        if interrupted:  # stop this campaign's tasks
+            for ref, _, _ in self.in_flight.values():
+                with contextlib.suppress(Exception):
+                    ray.cancel(ref, force=True)
+        self.in_flight.clear()
+        if self.owned:
+            ray.shutdown()
+
+
 def _report(outcomes: list[Outcome], outcome: Outcome) -> None:
     from tqdm import tqdm
 
@@ -415,7 +592,7 @@ def _report(outcomes: list[Outcome], outcome: Outcome) -> None:
 
 
 def _log_invocation(
-    results: Path, started: float, budget: Budget, jobs: int, runs: int, outcomes: list
+    results: Path, started: float, budget: Budget, jobs: int, runs: int, outcomes: list, backend: str
 ) -> None:
     entry = {
         "started": started,
@@ -423,6 +600,7 @@ def _log_invocation(
         "wall_s": time.time() - started,
         "budget": budget.name,
         "jobs": jobs,
+        "backend": backend,
         "host": socket.gethostname(),
         "cpu_count": os.cpu_count(),
         **{s: sum(o.status == s for o in outcomes) for s in ("done", "skipped", "locked", "failed")},
@@ -439,13 +617,20 @@ def run_campaign(
     force: bool = False,
     keep_checkpoints: bool = False,
     progress: bool = False,
+    backend: str | Backend = "local",
+    address: str | None = None,
 ) -> list[Outcome]:
     """Do every run not done yet, ``jobs`` at a time; log the call in ``<results>/campaign_log.jsonl``.
 
     Runs are claimed one at a time, when a worker is free (a queued run stays free for other
-    processes). Workers are ``jobs`` long-lived processes (spawned, one torch thread each): a run's
-    imports and torch set-up are paid once per worker, not once per run, and every run seeds
-    everything itself, so its results do not depend on what the worker ran before.
+    processes). Workers are long-lived processes (spawned, one torch thread each): a run's imports and
+    torch set-up are paid once per worker, not once per run, and every run seeds everything itself, so
+    its results do not depend on what the worker ran before, nor on the backend.
+
+    :param backend: ``"local"`` (``jobs`` processes here), ``"ray"`` (Ray tasks; the module docstring),
+        or a :class:`Backend` object (closed at the end).
+    :param address: the Ray cluster to join (``"auto"``, ``"<host>:<port>"``, ``"ray://..."``); None: a
+        local Ray instance of ``jobs`` CPUs. Only with ``backend="ray"``.
 
     :param progress: show a progress bar on stderr: runs finished of all (those done before this call
         count from the start, so the rate and ETA are this call's), redrawn at least every
@@ -457,6 +642,10 @@ def run_campaign(
 
     if jobs < 1:
         raise ValueError(f"jobs={jobs!r} is invalid: expected an integer ≥ 1")
+    if isinstance(backend, str):
+        check_backend(backend, address)  # before any file is written
+    elif address is not None:
+        raise ValueError(f"address={address!r} is invalid with a Backend object: expected None")
     results = results.resolve()
     results.mkdir(parents=True, exist_ok=True)
     finished = set()
@@ -464,10 +653,9 @@ def run_campaign(
         if is_done(run.folder(results)):
             _check_budget(run.folder(results), budget)
             finished.add(run.folder(results))
-    # Inherited by the spawned workers: one thread each (set before torch is imported), unbuffered logs,
-    # and sb3_sdqn.train's traceback on a failure (in worker.log) instead of a one-line summary.
-    for name, value in {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "PYTHONUNBUFFERED": "1"}.items():
-        os.environ[name] = value
+    # Inherited by the spawned workers (a Ray task sets them itself): WORKER_ENV, and sb3_sdqn.train's
+    # traceback on a failure (in worker.log) instead of a one-line summary.
+    os.environ.update(WORKER_ENV)
     os.environ.setdefault("SB3_SDQN_TRACEBACK", "1")
     started, outcomes, pending = time.time(), [], list(runs)
     bar = tqdm(
@@ -485,7 +673,8 @@ def run_campaign(
             bar.update()
 
     in_flight: dict[Any, tuple[Run, Path, float]] = {}
-    pool = _Pool(jobs)
+    pool = make_backend(backend, jobs, address) if isinstance(backend, str) else backend
+    backend_name = backend if isinstance(backend, str) else type(backend).__name__
     try:
         while pending or in_flight:
             while pending and len(in_flight) < jobs:
@@ -510,7 +699,7 @@ def run_campaign(
         pool.close(interrupted=bool(in_flight))
         for _, folder, _ in in_flight.values():  # interrupted: free the claimed runs
             release(folder)
-        _log_invocation(results, started, budget, jobs, len(runs), outcomes)
+        _log_invocation(results, started, budget, jobs, len(runs), outcomes, backend_name)
     return outcomes
 
 
@@ -534,6 +723,19 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--seeds", type=int, default=5, help="training seeds per variant (F4: --f4-seeds)")
     parser.add_argument("--f4-seeds", type=int, default=3)
     parser.add_argument("-j", "--jobs", type=int, default=2, help="runs at once (one core each)")
+    parser.add_argument(
+        "--backend",
+        choices=BACKENDS,
+        default="local",
+        help="local: -j worker processes here (default); ray: one Ray task per run (pip install "
+        "'sb3-sdqn[cluster]')",
+    )
+    parser.add_argument(
+        "--address",
+        default=None,
+        help="with --backend ray: the cluster to join (auto, <host>:<port>, ray://<host>:<port>); "
+        "default: a local Ray instance of -j CPUs",
+    )
     parser.add_argument("--results", type=Path, default=ROOT / "results")
     parser.add_argument(
         "--only",
@@ -555,6 +757,10 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     args = parser.parse_args(argv)
     if args.eval_every is not None and args.eval_every < 1:
         parser.error(f"--eval-every {args.eval_every}: expected an integer ≥ 1")
+    try:
+        check_backend(args.backend, args.address)
+    except ValueError as exc:  # argparse's one-line error, exit code 2, before any work
+        parser.error(f"--backend/--address: {exc}")
     if args.budget == "smoke":
         args.seeds, args.f4_seeds = min(args.seeds, 2), min(args.f4_seeds, 2)
     return args
@@ -590,11 +796,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     print(
         f"campaign: {len(runs)} runs, budget {budget.name} ({budget.episodes} episodes, evaluation every "
-        f"{budget.eval_every}), -j {args.jobs}, results in {args.results}",
+        f"{budget.eval_every}), -j {args.jobs}, backend {args.backend}, results in {args.results}",
         flush=True,
     )
     outcomes = run_campaign(
-        runs, budget, args.results, args.jobs, args.force, args.keep_checkpoints, not args.no_progress
+        runs,
+        budget,
+        args.results,
+        args.jobs,
+        args.force,
+        args.keep_checkpoints,
+        not args.no_progress,
+        args.backend,
+        args.address,
     )
     counts = {s: sum(o.status == s for o in outcomes) for s in ("done", "skipped", "locked", "failed")}
     print("campaign: " + ", ".join(f"{n} {s}" for s, n in counts.items()), flush=True)
