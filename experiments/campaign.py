@@ -542,7 +542,13 @@ class _RayPool:
             if address is None:
                 ray.init(num_cpus=jobs, include_dashboard=False)
             else:
-                ray.init(address=address)
+                try:
+                    ray.init(address=address)
+                except ConnectionError as exc:  # e.g. 'auto' with no cluster on this machine
+                    raise ValueError(
+                        f"address={address!r} is invalid: no Ray cluster there ({exc}); expected the "
+                        "address of a running cluster (`ray start --head`), or 'auto' on one of its nodes"
+                    ) from exc
         # max_retries: the task is redone when its worker process dies; retry_exceptions=False: a Python
         # error is the run's own failure (it is caught in the task and reported in worker.log anyway).
         self.remote = ray.remote(num_cpus=1, max_retries=RAY_MAX_RETRIES, retry_exceptions=False)(task)
@@ -578,6 +584,15 @@ class _RayPool:
         self.in_flight.clear()
         if self.owned:
             ray.shutdown()
+
+
+def _open_backend(backend: str | Backend, jobs: int, address: str | None) -> tuple[Backend, str]:
+    """The backend to run on, and its name for the campaign log."""
+    if isinstance(backend, str):
+        return make_backend(backend, jobs, address), backend
+    if address is not None:
+        raise ValueError(f"address={address!r} is invalid with a Backend object: expected None")
+    return backend, type(backend).__name__
 
 
 def _report(outcomes: list[Outcome], outcome: Outcome) -> None:
@@ -644,10 +659,7 @@ def run_campaign(
         raise ValueError(f"jobs={jobs!r} is invalid: expected an integer ≥ 1")
     if isinstance(backend, str):
         check_backend(backend, address)  # before any file is written
-    elif address is not None:
-        raise ValueError(f"address={address!r} is invalid with a Backend object: expected None")
     results = results.resolve()
-    results.mkdir(parents=True, exist_ok=True)
     finished = set()
     for run in runs:  # before anything starts: results of two budgets never mix
         if is_done(run.folder(results)):
@@ -657,6 +669,12 @@ def run_campaign(
     # traceback on a failure (in worker.log) instead of a one-line summary.
     os.environ.update(WORKER_ENV)
     os.environ.setdefault("SB3_SDQN_TRACEBACK", "1")
+    pool, backend_name = _open_backend(backend, jobs, address)  # before any file: Ray may not be there
+    try:
+        results.mkdir(parents=True, exist_ok=True)
+    except BaseException:
+        pool.close(interrupted=False)
+        raise
     started, outcomes, pending = time.time(), [], list(runs)
     bar = tqdm(
         total=len(runs),
@@ -673,8 +691,6 @@ def run_campaign(
             bar.update()
 
     in_flight: dict[Any, tuple[Run, Path, float]] = {}
-    pool = make_backend(backend, jobs, address) if isinstance(backend, str) else backend
-    backend_name = backend if isinstance(backend, str) else type(backend).__name__
     try:
         while pending or in_flight:
             while pending and len(in_flight) < jobs:

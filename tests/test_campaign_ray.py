@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import os
 import sys
+import tempfile
 from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
@@ -49,6 +50,16 @@ def _meta(folder: Path, root: Path) -> dict[str, Any]:
     """``meta.json`` without its timings and host, the results folder's path replaced by ``<results>``."""
     text = (folder / results.META).read_text().replace(str(root.resolve()), "<results>")
     return {k: v for k, v in json.loads(text).items() if k not in TIMING_KEYS}
+
+
+def test_no_cluster_at_the_address_is_a_clear_error(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Before the module's Ray instance starts (else it is joined): 'auto' finds no cluster."""
+    monkeypatch.delenv("RAY_ADDRESS", raising=False)
+    if ray.is_initialized() or (Path(tempfile.gettempdir()) / "ray" / "ray_current_cluster").exists():
+        pytest.skip("a Ray instance is running here: 'auto' would join it")
+    with pytest.raises(ValueError, match=r"address='auto' is invalid: no Ray cluster there"):
+        campaign.run_campaign(_runs(), SMOKE, tmp_path / "results", backend="ray", address="auto")
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_ray_backend_gives_the_local_backends_results(ray_cluster: None, tmp_path: Path) -> None:
