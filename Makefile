@@ -80,7 +80,7 @@ $(VENV_STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --upgrade pip
 	$(PY) -m pip install "$(TORCH_SPEC)"
-	$(PY) -m pip install -e ".[dev,multiagent]"
+	$(PY) -m pip install -e ".[dev,multiagent,cluster]"
 	touch $@
 
 venv: $(VENV_STAMP) ## create .venv and install the package (reinstalls when pyproject.toml changes)

@@ -1,8 +1,8 @@
 """``python -m experiments``: the campaign (resumable), then the figures, T1 and ``RESULTS.md``.
 
-Takes the campaign's flags (``python -m experiments.campaign --help``) plus ``--docs`` (default
-``docs``) and ``--no-campaign`` (only redraw from the results there are). ``make figures`` and
-``make figures-smoke`` call this.
+Takes the campaign's flags (``python -m experiments.campaign --help``; ``--backend ray --address auto``
+runs on a Ray cluster) plus ``--docs`` (default ``docs``) and ``--no-campaign`` (only redraw from the
+results there are). ``make figures`` and ``make figures-smoke`` call this.
 """
 
 from __future__ import annotations
