@@ -568,7 +568,7 @@ class _RayPool:
         try:
             ok, files = future.result()
         except RayError as exc:  # its worker died RAY_MAX_RETRIES + 1 times, or the task itself failed
-            error = f"ray task failed ({type(exc).__name__}, after up to {RAY_MAX_RETRIES} retries): {exc}"
+            error = f"ray task failed ({type(exc).__name__}; retried only if its worker died): {exc}"
             _write_returned(folder, spec, False, {WORKER_LOG: (error + "\n").encode()})
             return False, error.splitlines()[0]
         _write_returned(folder, spec, ok, files)
