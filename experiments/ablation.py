@@ -24,6 +24,9 @@ Run: ``python -m experiments.ablation [--docs docs] [--q-run results/D1/sdqn_ban
 ``python -m experiments.ablation --regression-ceiling`` → ``regression_ceiling.csv`` only;
 ``--encoder set`` (a set encoder of the own users beside the flat state) and ``--regression-episodes N``
 write ``regression_ceiling_<encoder>_<N>.csv`` instead.
+
+A fifth, :func:`move_gear_decomposition`, asks the same of a TRAINED run: ``python -m experiments.ablation
+--decompose results/F7/sdqn_plus/seed0 ...`` → ``move_gear_decomposition.csv`` (validation episodes).
 """
 
 from __future__ import annotations
@@ -234,18 +237,18 @@ def _regression_data(n_episodes: int, seed: int) -> tuple[dict[str, np.ndarray],
 
 
 class _Combined:
-    """Greedy play of a Q-network; ``keep="move"``/``"gear"`` takes that part from the greedy reference."""
+    """Greedy play of Q-values; ``keep="move"``/``"gear"`` takes that part from the greedy reference.
 
-    def __init__(self, net: Any, envs: list, keep: str | None) -> None:
-        self.net, self.envs, self.keep = net, envs, keep
+    :param q_values: batched observation → Q-values, shape (n_envs, A).
+    """
+
+    def __init__(self, q_values: Any, envs: list, keep: str | None) -> None:
+        self.q_values, self.envs, self.keep = q_values, envs, keep
 
     def predict(
         self, observation: dict[str, np.ndarray], deterministic: bool = True
     ) -> tuple[np.ndarray, None]:
-        import torch
-
-        with torch.no_grad():
-            q = self.net({k: torch.as_tensor(observation[k]) for k in ("obs", "users")}).numpy()
+        q = self.q_values(observation)
         return np.array([self._act(env.unwrapped.sim, q[i]) for i, env in enumerate(self.envs)]), None
 
     def _act(self, sim: Any, q: np.ndarray) -> int:
@@ -303,8 +306,6 @@ def regression_ceiling(
     """
     import torch
 
-    from experiments.evaluation import VALIDATION_SEEDS
-
     torch.set_num_threads(1)  # a small network: one thread is fastest, and it shares the cores
     torch.manual_seed(seed)
     states, masks, targets = _regression_data(n_episodes, seed)
@@ -322,20 +323,54 @@ def regression_ceiling(
         optimizer.step()
     with torch.no_grad():
         rmse = float(((((net(x) - y) ** 2) * m).sum() / m.sum()).sqrt())
+
+    def q_values(observation: dict[str, np.ndarray]) -> np.ndarray:
+        with torch.no_grad():
+            return net({k: torch.as_tensor(observation[k]) for k in ("obs", "users")}).numpy()
+
+    out = _decomposition(q_values, with_rows, n_eval)  # the rows are a key more: the episodes are the same
+    out[0].update(rmse=rmse, reward_diff_std=float(y[m > 0].std()), turns=len(y))
+    return out
+
+
+def _decomposition(q_values: Any, env_kwargs: dict[str, Any], n_eval: int) -> list[dict[str, Any]]:
+    """Greedy play of ``q_values`` on the validation episodes, alone, with the greedy reference's move,
+    with the greedy reference's best gear for its own move, and the greedy reference itself."""
+    from experiments.evaluation import VALIDATION_SEEDS
+
     out = []
     for label, keep in (
         ("network", None),
         ("greedy move, network gear", "move"),
         ("network move, best gear", "gear"),
     ):
-        result = evaluate(  # the rows are a separate key: the episodes are the same with them
-            lambda envs, k=keep: _Combined(net, envs, k), with_rows, n_eval, seeds=VALIDATION_SEEDS
+        result = evaluate(
+            lambda envs, k=keep: _Combined(q_values, envs, k), env_kwargs, n_eval, seeds=VALIDATION_SEEDS
         )
         out.append({"policy": label, "mean_mb": float(result.throughput_mb.mean())})
-    greedy = evaluate("greedy", REGRESSION_ENV, n_eval, seeds=VALIDATION_SEEDS)
+    greedy = evaluate("greedy", env_kwargs, n_eval, seeds=VALIDATION_SEEDS)
     out.append({"policy": "greedy", "mean_mb": float(greedy.throughput_mb.mean())})
-    out[0].update(rmse=rmse, reward_diff_std=float(y[m > 0].std()), turns=len(y))
     return out
+
+
+def move_gear_decomposition(run: Path, n_eval: int = 10) -> list[dict[str, Any]]:
+    """Which head of a trained run loses throughput: its moves or its gears (validation episodes).
+
+    Plays the run's final model (``<run>/logs/*/*/UAVNoma-v0.zip``, on its own env) alone, with the
+    greedy reference's move and its own best gear for it, with its own move and the greedy reference's
+    best gear for that move, and the greedy reference. A row per policy, the run folder in each.
+    """
+    import torch
+
+    spec = read_spec(run)
+    (final,) = run.glob("logs/*/*/UAVNoma-v0.zip")
+    model = load_model(final, spec["algo"])
+
+    def q_values(observation: dict[str, np.ndarray]) -> np.ndarray:
+        with torch.no_grad():
+            return model.q_net(model.policy.obs_to_tensor(observation)[0]).numpy()
+
+    return [{"run": str(run), **row} for row in _decomposition(q_values, spec["env_kwargs"], n_eval)]
 
 
 def _write_rows(rows: list[dict[str, Any]], out: Path) -> None:
@@ -355,7 +390,22 @@ def main() -> None:
     parser.add_argument("--regression-ceiling", action="store_true", help="only the SDQN+ regression ceiling")
     parser.add_argument("--encoder", choices=ENCODERS, default="mlp", help="the regression ceiling's network")
     parser.add_argument("--regression-episodes", type=int, default=30, help="the regression ceiling's data")
+    parser.add_argument(
+        "--decompose",
+        type=Path,
+        nargs="+",
+        help="only the move/gear decomposition of these trained run folders (their logs/ with the model)",
+    )
     args = parser.parse_args()
+    if args.decompose:
+        missing = [str(run) for run in args.decompose if not any(run.glob("logs/*/*/UAVNoma-v0.zip"))]
+        if missing:
+            parser.error(f"--decompose: no trained model (logs/*/*/UAVNoma-v0.zip) in {missing}")
+        rows = [row for run in args.decompose for row in move_gear_decomposition(run)]
+        for row in rows:
+            print(f"{row['run']:45s} {row['policy']:28s} {row['mean_mb']:7.2f} Mb")
+        _write_rows(rows, args.docs / "figures" / "move_gear_decomposition.csv")
+        return
     if args.regression_ceiling:
         rows = regression_ceiling(args.regression_episodes, encoder=args.encoder)
         for row in rows:

@@ -642,6 +642,30 @@ def _regression_lines(docs_dir: Path | None) -> list[str]:
     ]
 
 
+def _decomposition_lines(docs_dir: Path | None) -> list[str]:
+    """The move/gear decomposition of ``python -m experiments.ablation --decompose``, when present."""
+    rows = None if docs_dir is None else _diagnostic_rows(docs_dir, "move_gear_decomposition.csv")
+    if not rows:
+        return []
+    runs = list(dict.fromkeys(r["run"] for r in rows))
+    policies = list(dict.fromkeys(r["policy"] for r in rows))
+    mb = {(r["run"], r["policy"]): float(r["mean_mb"]) for r in rows}
+    table = [f"| {p} | " + " | ".join(f"{mb[(run, p)]:.2f}" for run in runs) + " |" for p in policies]
+    return [
+        "Which head of trained SDQN+ loses (`python -m experiments.ablation --decompose "
+        + " ".join(runs)
+        + "`, data [`figures/move_gear_decomposition.csv`](figures/move_gear_decomposition.csv)): each "
+        "final model played on 10 validation episodes alone, with the greedy reference's move and its own "
+        "best gear for it, and with its own move and the greedy reference's best gear for that move "
+        "(throughput, Mb).",
+        "",
+        "| policy | " + " | ".join(f"`{run}`" for run in runs) + " |",
+        "|---|" + "---|" * len(runs),
+        *table,
+        "",
+    ]
+
+
 def _sdqn_plus_section(
     infos: Mapping[str, FigureInfo],
     results: Results,
@@ -704,6 +728,7 @@ def _sdqn_plus_section(
         ),
         "",
         *_regression_lines(docs_dir),
+        *_decomposition_lines(docs_dir),
         *_figure_section(info, results, budget, seeds, f4),
         *_commands("L", results, budget, seeds, f4),
     ]

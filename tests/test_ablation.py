@@ -101,3 +101,31 @@ def test_regression_ceiling_data_targets_and_both_encoders_are_consistent():
         assert net(x).shape == (4, targets.shape[1])
     with pytest.raises(ValueError, match="encoder='cnn'"):
         ablation._regression_net("cnn", x, targets.shape[1])
+
+
+def test_move_gear_decomposition_takes_each_part_from_the_named_policy():
+    """keep="move": greedy's move, the network's best gear for it; keep="gear": the network's move."""
+    env = gym.make("UAVNoma-v0", duration_s=3.0).unwrapped
+    env.reset(seed=4)
+    sim, table = env.sim, env.sim.table
+    q = np.random.default_rng(0).normal(size=(1, table.n_actions))
+    greedy_move = table.move[ablation.GreedyPolicy(types.SimpleNamespace(envs=[]))._act(sim)]
+    valid = sim.valid_actions()
+    own_move = table.move[valid[np.argmax(q[0, valid])]]
+    chosen = {}
+    for keep in (None, "move", "gear"):
+        policy = ablation._Combined(lambda obs: q, [env], keep)
+        chosen[keep] = int(policy.predict({"obs": np.zeros((1, 1))})[0][0])
+        assert chosen[keep] in valid
+    assert chosen[None] == valid[np.argmax(q[0, valid])]
+    assert table.move[chosen["move"]] == greedy_move
+    same_move = valid[table.move[valid] == greedy_move]
+    assert chosen["move"] == same_move[np.argmax(q[0, same_move])]
+    assert table.move[chosen["gear"]] == own_move
+
+
+def test_decompose_without_a_trained_model_is_named(tmp_path: Path, monkeypatch, capsys):
+    monkeypatch.setattr("sys.argv", ["ablation", "--decompose", str(tmp_path)])
+    with pytest.raises(SystemExit):
+        ablation.main()
+    assert f"no trained model (logs/*/*/UAVNoma-v0.zip) in ['{tmp_path}']" in capsys.readouterr().err
