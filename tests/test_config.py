@@ -60,6 +60,7 @@ BAD_CONFIGS = [
     ({"carrier_frequency_hz": float("nan")}, "carrier_frequency_hz"),
     ({"fixed_altitude_m": 200.0}, "fixed_altitude_m"),
     ({"observe_user_set": True}, "user_offset_scale_m"),  # the rows need a unit
+    ({"observe_user_velocity": True}, "observe_user_velocity"),  # it extends the rows
 ]
 
 

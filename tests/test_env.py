@@ -32,6 +32,7 @@ VARIANTS = {
         "observe_user_offsets": True,
     },
     "user_set": {"observe_user_set": True, "user_offset_scale_m": 50.0},
+    "user_velocity": {"observe_user_set": True, "user_offset_scale_m": 50.0, "observe_user_velocity": True},
 }
 
 

@@ -5,6 +5,7 @@ import pytest
 
 from envs.uav_noma.observation import (
     USER_ROW_FEATURES,
+    USER_VELOCITY_FEATURES,
     abstract_state,
     own_user_rows,
     serving_snr_db,
@@ -69,3 +70,42 @@ def test_every_uav_sees_itself_first(acting):
     uav = np.arange(9, dtype=float).reshape(3, 3) * 10 + 20
     s = abstract_state(acting, uav, np.zeros(3), np.array([0, 1, 2]), LOWER, UPPER, (-20.0, 60.0))
     np.testing.assert_allclose(s[:3], (uav[acting] - LOWER) / (UPPER - LOWER), rtol=1e-6)
+
+
+def test_own_user_rows_append_the_velocities_of_the_own_users_in_the_same_order():
+    uav = np.array([[100.0, 200.0, 20.0], [500.0, 500.0, 150.0]])
+    users = np.array([[900.0, 500.0], [500.0, 100.0], [0.0, 0.0]])
+    velocity = np.array([[0.5, 0.0], [0.0, -1.0], [0.3, 0.3]])  # already / V_max
+    rows = own_user_rows(1, uav, users, np.array([0.8, 0.3, 0.5]), np.array([1, 1, 0]), 3, 50.0, velocity)
+    assert USER_VELOCITY_FEATURES == ("vx", "vy") and rows.shape == (3, 7)
+    np.testing.assert_allclose(rows[:, 5:], [[0.0, -1.0], [0.5, 0.0], [0.0, 0.0]])  # user 1, user 0, pad
+
+
+def test_env_user_velocity_is_the_last_steps_displacement_over_v_max():
+    """Zero in the first second; then (p(t) − p(t − Δt)) / (Δt · V_max) per own user, in the CSI order."""
+    import gymnasium as gym
+
+    from envs.uav_noma.observation import own_users_in_csi_order
+
+    env = gym.make(  # one UAV: it serves every user, so every row is checked
+        "UAVNoma-v0",
+        n_uavs=1,
+        n_users=4,
+        observe_user_set=True,
+        user_offset_scale_m=50.0,
+        observe_user_velocity=True,
+    ).unwrapped
+    obs, _ = env.reset(seed=5)
+    assert obs["users"].shape == (env.cfg.capacity, 7) and not obs["users"][:, 5:].any()
+    rng = np.random.default_rng(0)
+    before = np.array(env.sim.user_xy_m)
+    for turn in range(3 * env.cfg.n_uavs):
+        obs, *_ = env.step(int(rng.choice(np.flatnonzero(obs["action_mask"]))))
+        if turn % env.cfg.n_uavs == env.cfg.n_uavs - 1:  # a second has passed: obs is the next second's
+            after = np.array(env.sim.user_xy_m)
+            own = own_users_in_csi_order(env.sim.acting_uav, env._csi, np.array(env.sim.serving))
+            expected = (after - before)[own] / env.cfg.step_s / env.cfg.max_user_speed_mps
+            np.testing.assert_allclose(obs["users"][: own.size, 5:], expected, rtol=1e-5, atol=1e-7)
+            assert env.observation_space["users"].contains(obs["users"])
+            assert own.size == 4 and np.abs(obs["users"][:, 5:]).max() > 0.1  # the users do move
+            before = after

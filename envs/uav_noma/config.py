@@ -167,6 +167,9 @@ class ScenarioConfig:
     observe_user_set: bool = False
     """Add a ``"users"`` key: the acting UAV's users as rows (dx, dy, dz, CSI, valid), shape (υ, 5),
     offsets in units of ``user_offset_scale_m`` (required), for a set encoder (MODEL.md §7.3)."""
+    observe_user_velocity: bool = False
+    """With ``observe_user_set``: two more columns per row, the user's velocity over the last time step
+    (vx, vy) / ``max_user_speed_mps`` (0 in the first second), shape (υ, 7) (MODEL.md §7.3)."""
 
     # ------------------------------------------------------------------ validation
     def __post_init__(self) -> None:
@@ -205,6 +208,8 @@ class ScenarioConfig:
             _fail("shaping_gamma", self.shaping_gamma, "a number in [0, 1]")
         if self.user_offset_scale_m is not None:
             _check_positive(self, "user_offset_scale_m")
+        if self.observe_user_velocity and not self.observe_user_set:
+            _fail("observe_user_velocity", True, "False unless observe_user_set is on (the rows it extends)")
         if self.observe_user_set and self.user_offset_scale_m is None:
             _fail("user_offset_scale_m", None, "a length in m when observe_user_set is on (the rows' unit)")
         _check_positive(self, "shaping_scale")

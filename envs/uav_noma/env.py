@@ -223,6 +223,7 @@ class UAVNomaEnv(gym.Env):
             self._routes = plan_routes(self._street_map, self._user_start_xy, self._destination_cells)
             self._destinations_xy = self._street_map.cell_center_m(self._destination_cells)
         self._user_xy = positions_at(self._routes, 0.0)
+        self._user_velocity = np.zeros_like(self._user_xy)  # m/s over the last time step; none yet
 
         radius = cfg.uav_init_radius_m * np.sqrt(rng.uniform(size=cfg.n_uavs))  # uniform on the disk
         angle = rng.uniform(0.0, 2 * np.pi, size=cfg.n_uavs)
@@ -372,7 +373,8 @@ class UAVNomaEnv(gym.Env):
         self._step_index += 1
         self._turn = 0
         t = self._step_index * cfg.step_s
-        self._user_xy = positions_at(self._routes, t)
+        previous, self._user_xy = self._user_xy, positions_at(self._routes, t)
+        self._user_velocity = (self._user_xy - previous) / cfg.step_s
         if self._step_index >= cfg.n_steps:
             return True
         interval = cfg.recluster_interval_s
@@ -538,6 +540,9 @@ class UAVNomaEnv(gym.Env):
         if cfg.observe_agent_index:
             obs["agent"] = np.int64(u)
         if cfg.observe_user_set:
+            velocity = None
+            if cfg.observe_user_velocity:
+                velocity = self._user_velocity / max(cfg.max_user_speed_mps, 1e-9)  # V_max = 0: all zero
             obs["users"] = own_user_rows(
                 u,
                 self._uav_xyz,
@@ -546,6 +551,7 @@ class UAVNomaEnv(gym.Env):
                 self._serving,
                 cfg.capacity,
                 cfg.user_offset_scale_m,
+                velocity,
             )
         return obs
 
@@ -553,9 +559,14 @@ class UAVNomaEnv(gym.Env):
 def _user_rows_space(cfg: ScenarioConfig, z_hi: float) -> spaces.Box:
     """Bounds of :func:`own_user_rows`: xy within ±area, dz within [−h_max, 0], CSI and valid in [0, 1]."""
     reach, depth = cfg.area_size_m / cfg.user_offset_scale_m, z_hi / cfg.user_offset_scale_m
-    low = np.tile(np.array([-reach, -reach, -depth, 0.0, 0.0], np.float32), (cfg.capacity, 1))
-    high = np.tile(np.array([reach, reach, 0.0, 1.0, 1.0], np.float32), (cfg.capacity, 1))
-    return spaces.Box(low, high, dtype=np.float32)
+    low, high = [-reach, -reach, -depth, 0.0, 0.0], [reach, reach, 0.0, 1.0, 1.0]
+    if cfg.observe_user_velocity:  # velocity / V_max: a user never exceeds V_max
+        low, high = [*low, -1.0, -1.0], [*high, 1.0, 1.0]
+    return spaces.Box(
+        np.tile(np.array(low, np.float32), (cfg.capacity, 1)),
+        np.tile(np.array(high, np.float32), (cfg.capacity, 1)),
+        dtype=np.float32,
+    )
 
 
 def _horizontal_moves() -> np.ndarray:

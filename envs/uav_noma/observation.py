@@ -81,6 +81,8 @@ def own_users_in_csi_order(acting_uav: int, csi: np.ndarray, serving: np.ndarray
     return own[np.argsort(csi[own], kind="stable")]
 
 
+USER_VELOCITY_FEATURES = ("vx", "vy")
+"""Columns :func:`own_user_rows` appends with ``observe_user_velocity``: velocity / V_max."""
 USER_ROW_FEATURES = ("dx", "dy", "dz", "csi", "valid")
 """Columns of :func:`own_user_rows`: the user's 3D offset from the UAV (in units of the offset scale), its
 CSI (as in the state), and 1 for a served user (0 for a padding row)."""
@@ -94,6 +96,7 @@ def own_user_rows(
     serving: np.ndarray,
     capacity: int,
     scale_m: float,
+    velocity: np.ndarray | None = None,
 ) -> np.ndarray:
     """The acting UAV's users as a set: one row per user, shape (υ, 5), columns :data:`USER_ROW_FEATURES`.
 
@@ -105,9 +108,15 @@ def own_user_rows(
 
     :param user_xy_m: user positions, shape (K, 2), m.
     :param scale_m: one unit per ``scale_m`` metres (``user_offset_scale_m``).
+    :param velocity: optional (K, 2) user velocities, already scaled: appended as columns
+        :data:`USER_VELOCITY_FEATURES`, shape (υ, 7). Why: between two of its turns a UAV's users move
+        up to twice as far as it can; their velocity tells where its own users' rate is heading.
     """
     own = own_users_in_csi_order(acting_uav, csi, serving)
-    rows = np.zeros((capacity, len(USER_ROW_FEATURES)), dtype=np.float32)
+    n_features = len(USER_ROW_FEATURES) + (0 if velocity is None else len(USER_VELOCITY_FEATURES))
+    rows = np.zeros((capacity, n_features), dtype=np.float32)
+    if velocity is not None:
+        rows[: own.size, len(USER_ROW_FEATURES) :] = velocity[own]
     rows[: own.size, :2] = (user_xy_m[own] - uav_xyz_m[acting_uav, :2]) / scale_m
     rows[: own.size, 2] = -uav_xyz_m[acting_uav, 2] / scale_m
     rows[: own.size, 3] = csi[own]
