@@ -204,6 +204,24 @@ class MaskedDQNPolicy(DQNPolicy):
             optimizer_kwargs,
         )
 
+    def set_training_mode(self, mode: bool) -> None:
+        """SB3's switch of the online network, skipped when this policy already set ``mode`` last.
+
+        Why: SB3 calls it two or three times per env step (collection, ``train``) and each call walks
+        every module through ``nn.Module.__setattr__`` (~20 µs, a tenth of a trained step of the paper's
+        network). The record is cleared by :meth:`train` (so ``policy.train()``/``eval()`` stay exact);
+        a sub-network switched on its own bypasses it: switch through the policy.
+        """
+        if mode == getattr(self, "_training_mode_set", None):
+            return
+        super().set_training_mode(mode)
+        self._training_mode_set = mode
+
+    def train(self, mode: bool = True) -> MaskedDQNPolicy:
+        """``nn.Module.train``; clears :meth:`set_training_mode`'s record (every module may change)."""
+        self._training_mode_set = None
+        return super().train(mode)
+
     def make_q_net(self) -> MaskedQNetwork:
         """Why: build the masking ``QNetwork`` subclass instead of SB3's (one per call, not shared)."""
         net_args = self._update_features_extractor(self.net_args, features_extractor=None)
