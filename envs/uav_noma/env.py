@@ -47,10 +47,10 @@ from envs.uav_noma.mobility import (
     draw_destinations,
     make_street_map,
     plan_routes,
-    positions_at,
+    positions_on,
     user_start_points,
 )
-from envs.uav_noma.noma import acting_uav_rates_bps
+from envs.uav_noma.noma import acting_uav_rates_bps, acting_uav_rates_of, cluster_tables
 from envs.uav_noma.observation import csi_of_snr, own_user_rows, snr_db_of_gain, state_of_csi, user_offsets
 from envs.uav_noma.reward import (
     LinkState,
@@ -76,18 +76,23 @@ class _TurnActions:
     move: np.ndarray  # (n,) int, move of each valid action (ascending action index)
     level_fraction: np.ndarray  # (n,) float
     split_ratio: np.ndarray  # (n,) float
+    power_w: np.ndarray  # (n,) float, the UAV's total power P^u = ℓ·P_max (0 W for an empty cluster), W
+    mask_int8: np.ndarray  # (A,) int8, ``mask`` as the observation holds it
 
     @classmethod
-    def of(cls, table: ActionTable, mask: np.ndarray) -> _TurnActions:
+    def of(cls, table: ActionTable, mask: np.ndarray, max_power_w: float, cluster_size: int) -> _TurnActions:
         actions = np.flatnonzero(mask)
         row_of = np.full(table.n_actions, -1)
         row_of[actions] = np.arange(actions.size)
+        level_fraction = table.level_fraction[actions]
         arrays = (
             mask,
             row_of,
             table.move[actions],
-            table.level_fraction[actions],
+            level_fraction,
             table.split_ratio[actions],
+            level_fraction * (max_power_w * float(cluster_size > 0)),  # as noma.acting_uav_rates_bps
+            mask.astype(np.int8),
         )
         for value in arrays:
             value.setflags(write=False)
@@ -192,8 +197,11 @@ class UAVNomaEnv(gym.Env):
         self._span_m = np.where(self._upper_m > self._lower_m, self._upper_m - self._lower_m, 1.0)
         # Without out-of-box masking or 2D flight the valid actions are a whole block: decode each once.
         self._mask_is_block = not (cfg.mask_out_of_box or cfg.flight_dims == 2)
-        self._block_actions = [_TurnActions.of(self.table, m) for m in self.table.block_masks]
+        self._block_actions = [
+            _TurnActions.of(self.table, m, self._max_power_w, n) for n, m in enumerate(self.table.block_masks)
+        ]
         self._size_one_hot = np.eye(cfg.capacity + 1, dtype=np.float32)
+        self._all_ones_int8 = np.ones(self.table.n_actions, dtype=np.int8)  # the mask without masking
         self._street_map: StreetMap | None = None
         self._destination_cells: np.ndarray | None = None
         self._step_index = 0
@@ -222,7 +230,10 @@ class UAVNomaEnv(gym.Env):
             )
             self._routes = plan_routes(self._street_map, self._user_start_xy, self._destination_cells)
             self._destinations_xy = self._street_map.cell_center_m(self._destination_cells)
-        self._user_xy = positions_at(self._routes, 0.0)
+            # every user's position at t = 0, Δt, ..., T: a function of the routes and t alone (§3.3)
+            self._user_track = positions_on(self._routes, np.arange(cfg.n_steps + 1) * cfg.step_s)
+            self._user_track.setflags(write=False)
+        self._user_xy = self._user_track[0]
 
         radius = cfg.uav_init_radius_m * np.sqrt(rng.uniform(size=cfg.n_uavs))  # uniform on the disk
         angle = rng.uniform(0.0, 2 * np.pi, size=cfg.n_uavs)
@@ -369,7 +380,7 @@ class UAVNomaEnv(gym.Env):
         self._step_index += 1
         self._turn = 0
         t = self._step_index * cfg.step_s
-        self._user_xy = positions_at(self._routes, t)
+        self._user_xy = self._user_track[self._step_index]  # = positions_at(routes, t)
         if self._step_index >= cfg.n_steps:
             return True
         interval = cfg.recluster_interval_s
@@ -389,6 +400,7 @@ class UAVNomaEnv(gym.Env):
         )
         self._serving = np.asarray(result.serving)
         self._sizes = np.bincount(self._serving, minlength=cfg.n_uavs)
+        self._clusters = cluster_tables(self._serving, cfg.n_uavs)
         self._own_link = self._serving * cfg.n_users + np.arange(cfg.n_users)  # flat index of g_{u(k),k}
         self._is_member = self._serving == np.arange(cfg.n_uavs)[:, None]  # [U, K] user k served by UAV u
 
@@ -408,6 +420,8 @@ class UAVNomaEnv(gym.Env):
             self._moved_xyz, self._user_xy, cfg.carrier_frequency_hz, cfg.channel
         )
         self._moved_gain = self._fading[:, None, :] * self._moved_mean_gain
+        # [U, K, 7] the same gains users first, the layout the candidate scoring reads (noma.py)
+        self._moved_gain_users_first = np.ascontiguousarray(self._moved_gain.transpose(0, 2, 1))
         self._mean_gain = self._moved_mean_gain[:, HOVER].copy()  # hover = where the UAVs are now
         self._gain = self._moved_gain[:, HOVER].copy()
         # The CSI features of the observation (serving-link SNR) per move, so a move just picks its row.
@@ -456,13 +470,27 @@ class UAVNomaEnv(gym.Env):
         )
 
     def _candidate_rates(self) -> np.ndarray:
-        """User rates (n_valid, K) of the acting UAV's valid actions from this turn's state, once per turn."""
+        """User rates (n_valid, K) of the acting UAV's valid actions from this turn's state, once per turn.
+
+        Through :func:`acting_uav_rates_of` (no checks: every input is the env's own), the same floats
+        as :meth:`_acting_uav_rates`.
+        """
         if self._turn_candidates is None:
-            u, turn = self._turn, self._turn_actions
-            uav_gain = self._moved_gain[u]  # [7, K] g_{u,·} at each move's position
-            self._turn_candidates = self._acting_uav_rates(
-                u, uav_gain[turn.move], turn.level_fraction, turn.split_ratio
-            )
+            cfg, u, turn = self.cfg, self._turn, self._turn_actions
+            self._turn_candidates = acting_uav_rates_of(
+                cfg.access,
+                self._clusters,
+                self._gain,
+                self._level,
+                self._ratio,
+                u,
+                self._moved_gain_users_first[u][:, turn.move],  # [K, n] g_{u,·} at each action's move
+                turn.power_w,
+                turn.split_ratio,
+                self._max_power_w,
+                self._noise_w,
+                cfg.bandwidth_hz,
+            ).T
         return self._turn_candidates
 
     def _potential(self) -> float:
@@ -488,7 +516,7 @@ class UAVNomaEnv(gym.Env):
         if not cfg.mask_out_of_box:  # 2D only: out-of-box xy moves still become hover
             moves_ok = moves_ok | _horizontal_moves()
         self._turn_actions = _TurnActions.of(
-            self.table, self.table.block_masks[n] & moves_ok[self.table.move]
+            self.table, self.table.block_masks[n] & moves_ok[self.table.move], self._max_power_w, n
         )
 
     def _require_reset(self, method: str) -> _TurnActions:
@@ -531,7 +559,8 @@ class UAVNomaEnv(gym.Env):
             )
         if extras:
             state = np.concatenate([state, *extras])
-        obs = {"obs": state, "action_mask": self._exposed_mask().astype(np.int8)}
+        mask = self._turn_actions.mask_int8.copy() if cfg.action_masking else self._all_ones_int8.copy()
+        obs = {"obs": state, "action_mask": mask}
         if cfg.observe_agent_index:
             obs["agent"] = np.int64(u)
         if cfg.observe_user_set:

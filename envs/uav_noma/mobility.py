@@ -30,6 +30,7 @@ __all__ = [
     "make_street_map",
     "plan_routes",
     "positions_at",
+    "positions_on",
     "street_graph",
     "user_start_points",
 ]
@@ -296,18 +297,40 @@ def positions_at(routes: Routes, t_s: float) -> np.ndarray:
     :param t_s: time since the episode start (s), ≥ 0.
     :return: (K, 2) xy (m).
     """
-    t = float(t_s)
-    if not (np.isfinite(t) and t >= 0):
-        raise ValueError(f"t_s={t_s!r} is invalid: expected a finite time ≥ 0")
+    return positions_on(routes, np.array([t_s], dtype=float))[0]
+
+
+_TRACK_CHUNK = 4_000_000
+"""Most (time, user, waypoint) comparisons :func:`positions_on` holds at once (bytes of a bool array)."""
+
+
+def positions_on(routes: Routes, times_s: np.ndarray) -> np.ndarray:
+    """Every user's position at each of several times: :func:`positions_at` for each, in one pass.
+
+    Why: the env needs the users at every time step of an episode, and their motion depends on t alone
+    (§3.3), so it computes the whole track at reset instead of ~15 small numpy calls per time step.
+    The arithmetic is elementwise and the same as for one time, so each row equals ``positions_at``.
+
+    :param times_s: (T,) times since the episode start (s), each finite and ≥ 0.
+    :return: (T, K, 2) xy (m).
+    """
+    t = np.asarray(times_s, dtype=float)
+    if t.ndim != 1 or not (np.all(np.isfinite(t)) and np.all(t >= 0)):
+        raise ValueError(f"t_s={times_s!r} is invalid: expected finite times ≥ 0")
     times = routes.arrival_time_s  # (K, L)
     points = routes.waypoints_xy_m  # (K, L, 2)
     K, L = times.shape
     rows = np.arange(K)
-    seg = np.minimum(np.count_nonzero(times <= t, axis=1), L - 1) - 1  # (K,) segment seg → seg+1
+    count = np.empty((t.size, K), dtype=np.intp)  # waypoints reached by each time, per user
+    chunk = max(_TRACK_CHUNK // max(K * L, 1), 1)
+    for start in range(0, t.size, chunk):
+        part = t[start : start + chunk, None, None]
+        count[start : start + chunk] = np.count_nonzero(times <= part, axis=2)
+    seg = np.minimum(count, L - 1) - 1  # (T, K) segment seg → seg+1
     t0, t1 = times[rows, seg], times[rows, seg + 1]
     span = t1 - t0
-    frac = np.divide(t - t0, span, out=np.ones(K), where=span > 0)  # 0-length padding: at the end point
-    frac = np.clip(frac, 0.0, 1.0)[:, None]  # inf span (cannot move): 0, stays put
+    frac = np.divide(t[:, None] - t0, span, out=np.ones(seg.shape), where=span > 0)  # 0 span: end
+    frac = np.clip(frac, 0.0, 1.0)[..., None]  # inf span (cannot move): 0, stays put
     p0 = points[rows, seg]
     return p0 + frac * (points[rows, seg + 1] - p0)
 

@@ -35,6 +35,7 @@ import numpy as np
 from envs.uav_noma.config import ACCESS_SCHEMES
 
 _INV_LN2 = 1.0 / math.log(2.0)
+_TINY = np.finfo(float).tiny  # looked up once: np.finfo costs a few µs per call
 
 
 # ---------------------------------------------------------------------- association (cached per serving)
@@ -151,8 +152,9 @@ def _weaker_mates(equivalent_gain: np.ndarray, cl: _Clusters) -> np.ndarray:
     :param equivalent_gain: G, (K, B).
     """
     g_mate = equivalent_gain[cl.mates]  # [M, K, B]
-    # Unused slots point at k itself: G == G there but mate_lower is False, so they never count.
-    return (g_mate < equivalent_gain) | ((g_mate == equivalent_gain) & cl.mate_lower)
+    # A lower-index mate is weaker also on a tie (≤), any other only if strictly lower (<). Unused slots
+    # point at k itself with mate_lower False: G < G is False, so they never count.
+    return np.where(cl.mate_lower, g_mate <= equivalent_gain, g_mate < equivalent_gain)
 
 
 def _rank_from_weaker(weaker: np.ndarray, dtype: type = np.intp) -> np.ndarray:
@@ -167,7 +169,7 @@ def _split(rank: np.ndarray, uav_power_w: np.ndarray, user_ratio: np.ndarray, cl
     weight = np.power(user_ratio, rank)  # [K, B] ρ^j, j = rank (weakest gets most)
     total = cl.members @ weight  # [U, B] Σ ρ^j over each cluster
     # Guard: ranks from decoding_rank include 0 in every cluster, so the total is ≥ 1; tiny keeps 0/0 away.
-    scale = np.divide(uav_power_w, np.maximum(total, np.finfo(float).tiny, out=total), out=total)  # [U, B]
+    scale = np.divide(uav_power_w, np.maximum(total, _TINY, out=total), out=total)  # [U, B]
     weight *= scale[cl.serving]
     return weight
 
@@ -184,7 +186,12 @@ def _rates(
     """R_k = B_k·log2(1 + SINR_k) in bit/s, (K, B). ``inter_noise`` ≥ N > 0, so nothing divides by 0."""
     if access == "noma":
         stronger = cl.mate_valid > weaker  # [M, K, B] real mate and not weaker → not cancelled
-        intra = np.einsum("jkb,jkb->kb", stronger, user_power_w[cl.mates])  # Σ_{i stronger} P_i
+        # Σ_{i stronger} P_i, added slot by slot in mate order (what a sum over axis 0 does, same floats).
+        # Why not einsum or .sum: on the env's tiny arrays their setup costs more than M − 1 additions.
+        masked = np.where(stronger, user_power_w[cl.mates], 0.0)  # [M, K, B]
+        intra = masked[0].copy() if len(masked) else np.zeros_like(own)
+        for slot in masked[1:]:
+            intra += slot
         intra *= own  # the victim's own gain on the intra term
         intra += inter_noise
         sinr = np.divide(user_power_w * own, intra, out=intra)
@@ -418,20 +425,71 @@ def acting_uav_rates_bps(
     uav_gain = np.asarray(uav_gain, dtype=float)
     if uav_gain.ndim != 2 or uav_gain.shape[1] != n_users:
         raise ValueError(f"uav_gain shape {uav_gain.shape} is invalid: expected (n, K) with K = {n_users}")
-    split_ratio = np.asarray(split_ratio, dtype=float)
-    power = np.asarray(level_fraction, dtype=float) * (max_power_w * cl.active)  # [U]
+    uav_power_w = np.asarray(uav_level_fraction, dtype=float) * (max_power_w * cl.active[u])  # [n]
+    return acting_uav_rates_of(
+        access,
+        cl,
+        gain,
+        np.asarray(level_fraction, dtype=float),
+        np.asarray(split_ratio, dtype=float),
+        u,
+        np.ascontiguousarray(uav_gain.T),
+        uav_power_w,
+        np.asarray(uav_split_ratio, dtype=float),
+        max_power_w,
+        noise_w,
+        bandwidth_hz,
+    ).T
+
+
+def cluster_tables(serving: np.ndarray, n_uavs: int) -> _Clusters:
+    """The index tables of an association (cached); pass them to :func:`acting_uav_rates_of`.
+
+    :raises ValueError: for a ``serving`` that is not a 1-D integer array of indices in [0, n_uavs).
+    """
+    return _clusters(serving, n_uavs)
+
+
+def acting_uav_rates_of(
+    access: str,
+    cl: _Clusters,
+    gain: np.ndarray,
+    level_fraction: np.ndarray,
+    split_ratio: np.ndarray,
+    u: int,
+    uav_gain_users_first: np.ndarray,
+    uav_power_w: np.ndarray,
+    uav_split_ratio: np.ndarray,
+    max_power_w: float,
+    noise_w: float,
+    bandwidth_hz: float,
+) -> np.ndarray:
+    """:func:`acting_uav_rates_bps` without its checks, users first: the env's hot path.
+
+    Why apart: the env calls it once per turn with inputs it built itself (valid by construction), and
+    the checks and conversions were a fifth of the call. Same arithmetic as :func:`acting_uav_rates_bps`,
+    so the same floats.
+
+    :param cl: :func:`cluster_tables` of the association. :param gain: g (U, K), float.
+    :param level_fraction: ℓ_s (U,), float. :param split_ratio: ρ_s (U,), float (u's entries unused).
+    :param uav_gain_users_first: g_{u,·} per variant, (K, n), C-contiguous.
+    :param uav_power_w: P^u per variant (n,), W: ℓ_u·P_max, 0 for an empty cluster.
+    :param uav_split_ratio: ρ_u per variant (n,).
+    :return: R_k (bit/s), shape (K, n) (users first; ``.T`` for (n, K)).
+    """
+    n_uavs = gain.shape[0]
+    power = level_fraction * (max_power_w * cl.active)  # [U]
     power[u] = 0.0
     # Every user's interference plus noise from the UAVs other than u, shared by all variants.
     rest = power @ (gain * cl.others)  # [K]
     rest += noise_w
-    uav_power = np.empty((n_uavs, uav_gain.shape[0]))  # [U, n] P^s of each variant: only row u varies
+    uav_power = np.empty((n_uavs, uav_power_w.shape[0]))  # [U, n] P^s of each variant: only row u varies
     uav_power[:] = power[:, None]
-    uav_power[u] = np.asarray(uav_level_fraction, dtype=float) * (max_power_w * cl.active[u])
-    g_u = np.ascontiguousarray(uav_gain.T)  # [K, n]
+    uav_power[u] = uav_power_w
+    g_u = uav_gain_users_first  # [K, n]
     in_cluster = cl.is_member[u]  # [K, 1] users served by u: their own gain varies, u does not interfere
     own = np.where(in_cluster, g_u, gain.take(cl.own_link)[:, None])  # [K, n]
     inter_noise = g_u * (cl.others[u][:, None] * uav_power[u])  # u's interference on the other clusters
     inter_noise += rest[:, None]
-    uav_ratio = np.asarray(uav_split_ratio, dtype=float)
-    user_ratio = np.where(in_cluster, uav_ratio, split_ratio[cl.serving][:, None])  # [K, n]
-    return _rates_from_gears(access, own, inter_noise, uav_power, user_ratio, cl, bandwidth_hz).T
+    user_ratio = np.where(in_cluster, uav_split_ratio, split_ratio[cl.serving][:, None])  # [K, n]
+    return _rates_from_gears(access, own, inter_noise, uav_power, user_ratio, cl, bandwidth_hz)
