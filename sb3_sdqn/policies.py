@@ -62,6 +62,11 @@ class ObsKeysExtractor(BaseFeaturesExtractor):
         super().__init__(observation_space, sum(get_flattened_obs_dim(observation_space[k]) for k in keys))
         self.keys = keys
 
+    @property
+    def input_keys(self) -> tuple[str, ...]:
+        """The observation keys ``forward`` reads (``MaskedQNetwork.extract_features`` preprocesses these)."""
+        return self.keys
+
     def forward(self, observations: dict[str, th.Tensor]) -> th.Tensor:
         if len(self.keys) == 1:
             return observations[self.keys[0]].flatten(1)  # [batch, features_dim]
@@ -106,6 +111,11 @@ class SetObsExtractor(BaseFeaturesExtractor):
             width = int(hidden)
         self.phi = nn.Sequential(*layers)
 
+    @property
+    def input_keys(self) -> tuple[str, ...]:
+        """The observation keys ``forward`` reads: the flat keys and the set key."""
+        return (*self.flat.keys, self.set_key)
+
     def forward(self, observations: dict[str, th.Tensor]) -> th.Tensor:
         items = observations[self.set_key]  # [batch, n_items, n_features]
         pooled = (self.phi(items) * items[..., -1:]).sum(dim=1)  # padding rows weigh 0
@@ -141,6 +151,18 @@ class MaskedQNetwork(QNetwork):
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
         return {**super()._get_constructor_parameters(), **self.head_kwargs}
+
+    def extract_features(self, obs: PyTorchObs, features_extractor: BaseFeaturesExtractor) -> th.Tensor:
+        """SB3's preprocessing and extractor, on the keys the extractor reads only (``input_keys``).
+
+        Why: SB3 preprocesses every key first, e.g. the mask into a [batch, n_actions] float copy and an
+        agent index into a one-hot, three times per gradient step, and the extractor then drops them.
+        An extractor without ``input_keys`` gets every key, as in SB3.
+        """
+        keys = getattr(features_extractor, "input_keys", None)
+        if isinstance(obs, dict) and keys is not None:
+            obs = {key: obs[key] for key in keys}
+        return super().extract_features(obs, features_extractor)
 
     def _predict(
         self, observation: PyTorchObs, deterministic: bool = True, action_masks: th.Tensor | None = None
