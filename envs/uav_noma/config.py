@@ -17,6 +17,20 @@ ACCESS_SCHEMES = ("noma", "oma")
 CHANNEL_MODELS = ("3gpp", "paper")
 REWARD_SHAPINGS = ("none", "action_mean", "mean_rate")
 AGENT_POTENTIALS = ("none", "own_mean_rate")
+PRESET_KEY = "preset"
+"""The ``env_kwargs`` / :meth:`ScenarioConfig.from_mapping` key naming a scenario preset."""
+SCENARIO_PRESETS: dict[str, dict[str, Any]] = {
+    "paper": {},
+    "fleet_10_50": {"n_uavs": 10, "n_users": 50, "max_users_per_uav": 10, "area_size_m": 1800.0},
+    "fleet_20_100": {"n_uavs": 20, "n_users": 100, "max_users_per_uav": 10, "area_size_m": 2600.0},
+    "fleet_50_500": {"n_uavs": 50, "n_users": 500, "max_users_per_uav": 20, "area_size_m": 4000.0},
+}
+"""Named scenarios (MODEL.md §2.5): the fields each sets over the defaults (``"paper"``: none, Table III).
+
+Large fleets keep the paper's area per UAV (1 km² / 3 UAVs; side 1000·√(U/3) m, rounded to a multiple
+of 200 m so that the CCC, the centre, stays on a street corner) and its headroom υ = 2·K/U (the paper:
+υ = 4 for 6 users on 3 UAVs), so weighted K-means clusters rarely hit the capacity repair after t = 0.
+The action space is 7·(1 + 3 + 9·(υ − 1)) actions: 595 for υ = 10, 1225 for υ = 20."""
 PAPER_USER_START_RADIUS_M = 150.0
 """``user_start_radius_m`` of the paper's first interval (MODEL.md §3.3): three pairs 150 m from the CCC,
 as far out as the UAVs may start, so weighted K-means serves "2 users each" at t = 0 (U, K = 3, 6)."""
@@ -27,7 +41,8 @@ class ScenarioConfig:
     """The UAV-NOMA scenario. Defaults are the paper's Table III and docs/MODEL.md.
 
     Build it from keyword arguments (YAML ``env_kwargs`` pass straight through) or with
-    :meth:`from_mapping`, which rejects unknown keys and suggests the nearest valid name.
+    :meth:`from_mapping`, which rejects unknown keys and suggests the nearest valid name and also takes
+    ``preset: <name>`` (:data:`SCENARIO_PRESETS`, the other keys over it); :meth:`preset` does the same.
     """
 
     # --- agents and area (MODEL.md §2) ---
@@ -300,24 +315,47 @@ class ScenarioConfig:
         return tuple(f.name for f in dataclasses.fields(cls))
 
     @classmethod
+    def preset(cls, name: str, **overrides: Any) -> ScenarioConfig:
+        """The named scenario of :data:`SCENARIO_PRESETS`, with ``overrides`` (config fields) over it.
+
+        :raises ValueError: naming the field, the value and the allowed names for an unknown preset; as
+            :meth:`from_mapping` for a bad override.
+        """
+        return cls.from_mapping({PRESET_KEY: name, **overrides})
+
+    @classmethod
     def from_mapping(
         cls, values: Mapping[str, Any] | ScenarioConfig | None = None, **overrides: Any
     ) -> ScenarioConfig:
         """Build a config from a mapping (e.g. YAML ``env_kwargs``) plus keyword overrides.
 
-        :raises ValueError: on an unknown key (naming the nearest valid one) or an impossible value.
+        The key ``preset`` names a scenario of :data:`SCENARIO_PRESETS`: its fields first, every other key
+        over them (``{preset: fleet_10_50, n_users: 40}`` is the 10-UAV fleet with 40 users).
+
+        :raises ValueError: on an unknown key (naming the nearest valid one), an unknown preset or an
+            impossible value.
         """
         if isinstance(values, ScenarioConfig):
+            if PRESET_KEY in overrides:
+                _fail(PRESET_KEY, overrides[PRESET_KEY], "no preset over a built ScenarioConfig")
             return dataclasses.replace(values, **overrides) if overrides else values
         merged = {**(values or {}), **overrides}
+        if PRESET_KEY in merged:
+            name = merged.pop(PRESET_KEY)
+            if not isinstance(name, str) or name not in SCENARIO_PRESETS:
+                _fail(PRESET_KEY, name, f"one of {sorted(SCENARIO_PRESETS)}")
+            merged = {**SCENARIO_PRESETS[name], **merged}
         valid = cls.field_names()
         unknown = [k for k in merged if k not in valid]
         if unknown:
             hints = []
             for key in unknown:
-                near = difflib.get_close_matches(key, valid, n=1)
+                near = difflib.get_close_matches(key, (*valid, PRESET_KEY), n=1)
                 hints.append(f"{key!r}" + (f" (did you mean {near[0]!r}?)" if near else ""))
-            raise ValueError(f"unknown config key(s) {', '.join(hints)}; valid keys: {', '.join(valid)}")
+            raise ValueError(
+                f"unknown config key(s) {', '.join(hints)}; valid keys: {', '.join(valid)} "
+                f"(and {PRESET_KEY!r}, one of {sorted(SCENARIO_PRESETS)})"
+            )
         return cls(**merged)
 
     # ------------------------------------------------------------------ derived quantities
