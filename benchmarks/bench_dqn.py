@@ -11,7 +11,14 @@ summed over its rounds, so a change in machine load hits all three alike.
 Goals: MaskedSharedDQN ÷ SB3 DQN ≥ 0.9, MaskedSharedDQN ÷ raw torch loop ≥ 0.8 (steps/s). On a
 miss, a cProfile of MaskedSharedDQN says where its time goes (``--profile`` forces it).
 
-Run: ``make bench`` or ``.venv/bin/python benchmarks/bench_dqn.py [--steps N] [--rounds R]``.
+Then MaskedSharedDQN's throughput on a ``DummyVecEnv`` of n_envs = 1, 4, 8 (one batched forward pass
+selects the n envs' actions). SB3 counts ``train_freq = 1`` in vec steps, so with n envs and
+``gradient_steps = 1`` it trains once per n env steps: that row runs 1/n of the paper's replay ratio and
+mostly measures the training it skips. The fair row keeps the paper's one gradient step per env step
+(``gradient_steps = n``), so only batching the envs and their action selection can speed it up.
+Goal: ≥ 2× env steps/s at n_envs = 8 vs 1 (printed for both rows).
+
+Run: ``make bench`` or ``.venv/bin/python benchmarks/bench_dqn.py [--steps N] [--rounds R] [--vec-steps N]``.
 """
 
 from __future__ import annotations
@@ -27,6 +34,8 @@ import gymnasium as gym
 import numpy as np
 import torch as th
 from stable_baselines3 import DQN
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.vec_env import DummyVecEnv
 from torch import nn
 
 import envs  # noqa: F401  (registers UAVNoma-v0)
@@ -50,6 +59,8 @@ PAPER = {  # MODEL.md §10, except learning_starts (small so the timed part trai
     "gamma": 0.99,
 }
 GOALS = {"SB3 DQN (masks ignored)": 0.9, "raw torch loop": 0.8}
+VEC_ENVS = (1, 4, 8)
+VEC_GOAL = 2.0
 
 
 class RawMaskedDQN:
@@ -164,12 +175,55 @@ def profile(learner: Any, n_steps: int, top: int = 24) -> str:
     return "\n".join(lines)
 
 
+def vec_throughput(steps: int, rounds: int) -> None:
+    """Env steps/s of MaskedSharedDQN on DummyVecEnv(n), n in VEC_ENVS, two replay ratios; prints a table."""
+    policy_kwargs = {"net_arch": [70], "features_extractor_class": ObsKeysExtractor}
+    common = {**PAPER, "policy_kwargs": policy_kwargs, "seed": 0, "device": "cpu", "verbose": 0}
+    modes = {"1 grad step / env step": lambda n: n, "1 grad step / vec step": lambda n: 1}
+    learners = {  # n_envs = 1 is the same run in both modes: built once
+        (mode, n): MaskedSharedDQN(
+            "MaskedDQNPolicy",
+            make_vec_env(ENV_ID, n_envs=n, seed=0, vec_env_cls=DummyVecEnv),
+            loss="mse",
+            **{**common, "gradient_steps": grad(n)},
+        )
+        for i, (mode, grad) in enumerate(modes.items())
+        for n in VEC_ENVS
+        if n > 1 or i == 0
+    }
+    for model in learners.values():
+        model.learn(WARMUP, reset_num_timesteps=False)
+    seconds, done = dict.fromkeys(learners, 0.0), dict.fromkeys(learners, 0)
+    per_round = max(steps // rounds, max(VEC_ENVS))
+    for _ in range(rounds):
+        for key, model in learners.items():
+            before, start = model.num_timesteps, time.perf_counter()
+            model.learn(per_round, reset_num_timesteps=False)  # SB3 adds num_timesteps: per_round more
+            seconds[key] += time.perf_counter() - start
+            done[key] += model.num_timesteps - before
+    print(f"\nMaskedSharedDQN on DummyVecEnv, ~{per_round * rounds} timed env steps each (batch 128):")
+    first = next(iter(modes))
+    for mode in modes:
+        keys = {n: (mode if n > 1 else first, n) for n in VEC_ENVS}
+        rate = {n: done[key] / seconds[key] for n, key in keys.items()}
+        for n in VEC_ENVS:
+            print(
+                f"  n_envs={n}  {mode:24s} {rate[n]:7.0f} env steps/s  ({rate[n] / rate[1]:4.2f} × n_envs=1)"
+            )
+        ratio = rate[VEC_ENVS[-1]] / rate[1]
+        verdict = "OK" if ratio >= VEC_GOAL else "MISSED"
+        print(f"ratio n_envs=8 ÷ n_envs=1, {mode:24s} = {ratio:5.2f}   (goal ≥ {VEC_GOAL})  {verdict}")
+
+
 def main() -> None:
     raw = argparse.RawDescriptionHelpFormatter
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=raw)
     parser.add_argument("--steps", type=int, default=4500, help="timed env steps per learner (all rounds)")
     parser.add_argument("--rounds", type=int, default=9, help="rounds the timed steps are split into")
     parser.add_argument("--profile", action="store_true", help="profile even if goals are met")
+    parser.add_argument(
+        "--vec-steps", type=int, default=1600, help="timed env steps per n_envs row (0: skip)"
+    )
     args = parser.parse_args()
     th.set_num_threads(1)  # the paper's network is tiny: one thread is fastest, and all learners get the same
 
@@ -199,6 +253,8 @@ def main() -> None:
         verdict = "OK" if ratio >= goal else "MISSED"
         missed |= verdict == "MISSED"
         print(f"ratio MaskedSharedDQN ÷ {name:24s} = {ratio:5.2f}   (goal ≥ {goal})  {verdict}")
+    if args.vec_steps:
+        vec_throughput(args.vec_steps, args.rounds)
     if missed or args.profile:
         for name in ("MaskedSharedDQN", "SB3 DQN (masks ignored)"):
             print(f"\ncProfile of {name}, {per_round} steps:")
