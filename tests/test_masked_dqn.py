@@ -404,3 +404,27 @@ def test_learn_warns_when_it_ends_before_learning_starts(cls):
         warnings.simplefilter("error", UserWarning)
         model.learn(60, reset_num_timesteps=False)
     assert model._n_updates > 0
+
+
+def test_training_mode_record_skips_repeats_and_policy_train_clears_it():
+    """set_training_mode skips a repeated switch (speed), but a policy.train()/eval() in between is seen."""
+    model = MaskedSharedDQN("MaskedDQNPolicy", make_toy_env(), policy_kwargs=SMALL, device="cpu")
+    policy = model.policy
+    policy.set_training_mode(False)
+    assert not policy.q_net.training and not policy.training
+    policy.train(True)  # every module back in training mode, behind set_training_mode's back
+    assert policy.q_net.training
+    policy.set_training_mode(False)  # must not be skipped as "already False"
+    assert not any(m.training for m in policy.q_net.modules())
+    policy.set_training_mode(True)
+    assert all(m.training for m in policy.q_net.modules())  # (the target keeps train()'s mode, as in SB3)
+
+
+def test_q_network_preprocesses_only_the_keys_its_extractor_reads():
+    model = MaskedSharedDQN("MaskedDQNPolicy", make_toy_env(), policy_kwargs=SMALL, device="cpu")
+    q_net = model.policy.q_net
+    assert q_net.features_extractor.input_keys == ("obs",)
+    obs = th.rand(2, OBS_DIM)
+    # a mask that SB3's preprocessing would reject (not a tensor): never touched, the features are "obs"
+    features = q_net.extract_features({"obs": obs, "action_mask": "unused"}, q_net.features_extractor)
+    assert th.equal(features, obs)
