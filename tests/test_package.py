@@ -62,6 +62,8 @@ def test_entry_points_are_the_clis():
     for target in scripts.values():
         module, _, function = target.partition(":")
         assert callable(getattr(importlib.import_module(module), function)), target
-    assert PYPROJECT["tool"]["setuptools"]["package-data"]["zoo_configs"] == ["*.yml"]
+    patterns = PYPROJECT["tool"]["setuptools"]["package-data"]["zoo_configs"]
+    shipped = {p for pattern in patterns for p in (ROOT / "zoo_configs").glob(pattern)}
+    assert shipped == set((ROOT / "zoo_configs").rglob("*.yml")) != set()  # every YAML, the fleet's too
     assert (ROOT / "sb3_sdqn" / "py.typed").is_file() and (ROOT / "envs" / "py.typed").is_file()
     assert (ROOT / "LICENSE").read_text().startswith("MIT License\n\nCopyright (c) 2026 sb3-sdqn developers")
