@@ -325,6 +325,14 @@ SDQN_PLUS_NEXT: dict[str, tuple[str, dict[str, Any], dict[str, Any]]] = {
         {"replay_buffer_kwargs": {"potential_key": "agent_potential", "reward_key": "agent_rewards"}},
         {"agent_rewards": True},
     ),
+    "local_reward_action_gap": (
+        "the local reward and advantage learning (α = 0.9, Bellemare et al. 2016)",
+        {
+            "replay_buffer_kwargs": {"potential_key": "agent_potential", "reward_key": "agent_rewards"},
+            "action_gap": 0.9,
+        },
+        {"agent_rewards": True},
+    ),
 }
 """SDQN+ (zoo_configs/sdqn_plus.yml) with one candidate added, chosen on validation episodes (§14)."""
 
