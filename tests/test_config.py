@@ -3,6 +3,8 @@
 import math
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from envs.uav_noma.config import ScenarioConfig
 
@@ -69,3 +71,31 @@ def test_bad_config_names_the_field_and_value(kwargs, field):
     with pytest.raises(ValueError, match=rf"^{field}=") as err:
         ScenarioConfig.from_mapping(kwargs)
     assert "expected" in str(err.value)
+
+
+def test_a_side_whose_centre_is_off_the_streets_fails_at_construction():
+    """The users start at the CCC (area centre): 550 m lies inside a building block (pitch 100, width 20).
+    With start groups round it (user_start_radius_m > 0) the starts are snapped to streets: allowed."""
+    with pytest.raises(ValueError, match=r"area_size_m=1100\.0 .*lies on a street"):
+        ScenarioConfig(area_size_m=1100.0)
+    assert ScenarioConfig(area_size_m=1100.0, user_start_radius_m=150.0).area_size_m == 1100.0
+
+
+@given(st.integers(min_value=40, max_value=500))
+@settings(max_examples=60, deadline=None)
+def test_the_ccc_check_agrees_with_the_street_raster(tens_of_m):
+    """Accepted exactly when the centre's 10 m cell is a street cell: cell i = ⌊side/2 / 10⌋, street when
+    10·i mod 100 < 20, i.e. i mod 10 ∈ {0, 1}; an accepted map has the CCC on a street."""
+    import numpy as np
+
+    from envs.uav_noma.mobility import make_street_map
+
+    area = 10.0 * tens_of_m
+    fields = {"area_size_m": area, "uav_init_radius_m": 20.0}
+    on_street = (tens_of_m // 2) % 10 in (0, 1)
+    if not on_street:
+        with pytest.raises(ValueError, match="area_size_m"):
+            ScenarioConfig(**fields)
+        return
+    cfg = ScenarioConfig(**fields)
+    assert make_street_map(np.random.default_rng(0), cfg).is_street_xy(np.array(cfg.ccc_xy_m))

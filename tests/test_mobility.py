@@ -250,6 +250,7 @@ def test_routes_properties_small_maps(
         street_width_m=min(street_width_m, street_pitch_m - 10.0),
         max_user_speed_mps=max_user_speed_mps,
         uav_init_radius_m=0.0,
+        user_start_radius_m=1.0,  # starts snapped to streets: any centre is allowed (this test draws origins)
     )
     rng = np.random.default_rng(seed)
     m = make_street_map(rng, cfg)

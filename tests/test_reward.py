@@ -119,3 +119,49 @@ def test_agent_rewards_split_the_reward_by_serving_uav():
         expected = [0.1 * kbps[serving == u].sum() / 2.0 ** info["qos_penalty"] for u in range(3)]
         assert info["agent_rewards"] == pytest.approx(expected, rel=1e-12)
         assert info["agent_rewards"].sum() == pytest.approx(r, rel=1e-12)
+
+
+def test_mean_channel_reward_is_greedys_score_of_the_taken_action():
+    """reward_channel="mean": r = the score greedy gives the executed action (|H|² = 1, the same λ rule);
+    the throughput and the rate metrics stay faded, and agent_rewards split the mean-channel reward."""
+    faded = UAVNomaEnv(duration_s=4.0, n_uavs=3, n_users=6, agent_rewards=True)
+    mean = UAVNomaEnv(duration_s=4.0, n_uavs=3, n_users=6, agent_rewards=True, reward_channel="mean")
+    obs, _ = faded.reset(seed=3)
+    mean.reset(seed=3)
+    rng = np.random.default_rng(2)
+    differs = 0
+    for _ in range(12):
+        sim = mean.sim
+        valid = sim.valid_actions()
+        scores = candidate_rates_bps(
+            sim.cfg, sim.table, sim.links(mean_channel=True), sim.acting_uav, valid, sim.lower_m, sim.upper_m
+        )
+        serving = np.array(sim.serving)
+        a = int(rng.choice(valid))
+        rates = scores[valid == a][0]
+        lam = qos_penalty_exponent(rates, sim.cfg.qos_rate_bps, scores)
+        obs, r_faded, _, _, info_faded = faded.step(a)
+        _, r, _, _, info = mean.step(a)
+        assert r == pytest.approx(reward(rates.sum(), lam, 0.1), rel=1e-12)
+        expected = [0.1 * rates[serving == u].sum() / 1e3 / 2.0**lam for u in range(3)]
+        assert info["agent_rewards"] == pytest.approx(expected, rel=1e-12)
+        assert info["throughput_mb"] == info_faded["throughput_mb"]
+        assert np.array_equal(info["user_rates_kbps"], info_faded["user_rates_kbps"])
+        differs += r != pytest.approx(r_faded, rel=1e-9)
+    assert differs > 6  # with fading the two rewards are different signals
+
+
+def test_mean_channel_reward_equals_the_faded_one_without_fading():
+    envs_ = [UAVNomaEnv(duration_s=3.0, fading=False, reward_channel=c) for c in ("faded", "mean")]
+    for env in envs_:
+        env.reset(seed=5)
+    rng = np.random.default_rng(0)
+    for _ in range(9):
+        a = int(rng.choice(np.flatnonzero(envs_[0].action_masks())))
+        (_, r0, *_), (_, r1, *_) = (env.step(a) for env in envs_)
+        assert r1 == pytest.approx(r0, rel=1e-12)
+
+
+def test_reward_channel_is_validated():
+    with pytest.raises(ValueError, match="reward_channel"):
+        UAVNomaEnv(reward_channel="expected")

@@ -17,6 +17,7 @@ ACCESS_SCHEMES = ("noma", "oma")
 CHANNEL_MODELS = ("3gpp", "paper")
 REWARD_SHAPINGS = ("none", "action_mean", "mean_rate")
 AGENT_POTENTIALS = ("none", "own_mean_rate")
+REWARD_CHANNELS = ("faded", "mean")
 PRESET_KEY = "preset"
 """The ``env_kwargs`` / :meth:`ScenarioConfig.from_mapping` key naming a scenario preset."""
 SCENARIO_PRESETS: dict[str, dict[str, Any]] = {
@@ -162,6 +163,10 @@ class ScenarioConfig:
     shaping_scale: float = 1.0
     """``"mean_rate"`` only: Φ = shaping_scale · reward_scale · R̄(s), R̄ the mean-channel sum rate (kb/s)
     of the current positions and gears; 1/(1 − γ) makes Φ the return of keeping it."""
+    reward_channel: str = "faded"
+    """The channel the reward's rates (and λ) are computed on: ``"faded"`` (the paper: this second's
+    |H|²) or ``"mean"`` (|H|² = 1, as greedy scores; beyond the paper, MODEL.md §8): a learning signal
+    without the fading's variance. ``info["throughput_mb"]`` and the rate metrics stay the faded ones."""
     agent_rewards: bool = False
     """Add ``info["agent_rewards"]``, shape (U,): the turn's reward before shaping split by serving UAV,
     r_u = reward_scale · Σ_{k∈C_u} R_k[kb/s] / 2^λ (Σ_u r_u = r). For a learner that credits each UAV
@@ -236,6 +241,7 @@ class ScenarioConfig:
             ("flight_dims", (2, 3)),
             ("reward_shaping", REWARD_SHAPINGS),
             ("agent_potential", AGENT_POTENTIALS),
+            ("reward_channel", REWARD_CHANNELS),
         ):
             if getattr(self, name) not in allowed:
                 _fail(name, getattr(self, name), f"one of {allowed}")
@@ -279,6 +285,15 @@ class ScenarioConfig:
             _fail("debris_max_fraction", self.debris_max_fraction, "a fraction in [0, 1)")
         if self.street_width_m >= self.street_pitch_m:
             _fail("street_width_m", self.street_width_m, f"less than street_pitch_m ({self.street_pitch_m})")
+        if self.user_start_radius_m == 0 and not self._ccc_on_street():  # users start on it: fail now, not at reset
+            _fail(
+                "area_size_m",
+                self.area_size_m,
+                f"a side whose centre (the CCC, where users start when user_start_radius_m = 0) lies on a "
+                f"street: within street_width_m "
+                f"({self.street_width_m}) after a multiple of street_pitch_m ({self.street_pitch_m}) in x or y, "
+                f"on the cell_size_m ({self.cell_size_m}) raster (e.g. a multiple of 2 × street_pitch_m)",
+            )
         if self.recluster_interval_s is not None and not self.recluster_interval_s > 0:
             _fail("recluster_interval_s", self.recluster_interval_s, "a positive number of seconds or None")
         self._validate_scenario()
@@ -288,6 +303,14 @@ class ScenarioConfig:
                 self.uav_init_radius_m,
                 f"at most area_size_m / 2 = {self.area_size_m / 2}",
             )
+
+    def _ccc_on_street(self) -> bool:
+        """Whether the centre's cell is a street cell, by the raster rule of MODEL.md §3 (x = y)."""
+        corner_m = math.floor(self.area_size_m / 2 / self.cell_size_m + 1e-9) * self.cell_size_m
+        offset_m = math.fmod(corner_m, self.street_pitch_m)
+        if math.isclose(offset_m, self.street_pitch_m):  # float residue of k·pitch
+            offset_m = 0.0
+        return offset_m < self.street_width_m
 
     def _validate_scenario(self) -> None:
         """The seeds of the scenario and where users start (MODEL.md §3.3, §13)."""

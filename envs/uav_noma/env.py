@@ -55,9 +55,11 @@ from envs.uav_noma.observation import csi_of_snr, own_user_rows, snr_db_of_gain,
 from envs.uav_noma.reward import (
     LinkState,
     action_mean_potential,
+    candidate_rates_bps,
     mean_rate_potential,
     own_mean_rate_potential,
     qos_penalty_exponent,
+    rates_bps,
     reward,
 )
 
@@ -278,10 +280,16 @@ class UAVNomaEnv(gym.Env):
             rates = self._acting_uav_rates(
                 u, uav_gain[self.table.move[a : a + 1]], self._level[u : u + 1], self._ratio[u : u + 1]
             )[0]
+        mean_candidates = self._mean_candidate_rates() if cfg.reward_channel == "mean" and valid else None
         self._move_uav(u, int(self.table.move[a]), a if valid else None)
         penalty = 1 if not valid else qos_penalty_exponent(rates, cfg.qos_rate_bps, candidates)
         sum_rate = float(rates.sum())
-        r = reward(sum_rate, penalty, cfg.reward_scale)
+        reward_rates, reward_penalty = rates, penalty
+        if cfg.reward_channel == "mean":  # the same rule on |H|² = 1, after the move (MODEL.md §8)
+            reward_rates = rates_bps(cfg, self.sim.links(mean_channel=True))
+            if valid:
+                reward_penalty = qos_penalty_exponent(reward_rates, cfg.qos_rate_bps, mean_candidates)
+        r = reward(float(reward_rates.sum()), reward_penalty, cfg.reward_scale)
 
         info = {
             "uav": u,
@@ -298,8 +306,8 @@ class UAVNomaEnv(gym.Env):
         if agent_potential is not None:
             info["agent_potential"] = agent_potential
         if cfg.agent_rewards:  # r split by serving UAV: the same λ, so the parts sum to r
-            own_rates = np.bincount(self._serving, weights=rates, minlength=cfg.n_uavs)
-            info["agent_rewards"] = cfg.reward_scale * (own_rates / 1e3) / 2.0**penalty
+            own_rates = np.bincount(self._serving, weights=reward_rates, minlength=cfg.n_uavs)
+            info["agent_rewards"] = cfg.reward_scale * (own_rates / 1e3) / 2.0**reward_penalty
         terminated = False
         if u == cfg.n_uavs - 1:  # book R(t), then advance the world by Δt (MODEL.md §2)
             delivered = sum_rate * cfg.step_s
@@ -506,6 +514,14 @@ class UAVNomaEnv(gym.Env):
         if not self._turn_actions.move.size:  # no valid action (possible with out-of-box masking)
             return 0.0
         return action_mean_potential(self._candidate_rates(), cfg.qos_rate_bps, cfg.reward_scale)
+
+    def _mean_candidate_rates(self) -> np.ndarray:
+        """User rates (n_valid, K) of the acting UAV's valid actions on the mean channel (greedy's scores)."""
+        sim = self.sim
+        return candidate_rates_bps(
+            self.cfg, self.table, sim.links(mean_channel=True), self._turn, sim.valid_actions(),
+            self._lower_m, self._upper_m,
+        )
 
     def _start_turn(self) -> None:
         """Decode the acting UAV's valid actions once: its block, minus disallowed moves."""
