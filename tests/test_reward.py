@@ -126,7 +126,7 @@ def test_mean_channel_reward_is_greedys_score_of_the_taken_action():
     the throughput and the rate metrics stay faded, and agent_rewards split the mean-channel reward."""
     faded = UAVNomaEnv(duration_s=4.0, n_uavs=3, n_users=6, agent_rewards=True)
     mean = UAVNomaEnv(duration_s=4.0, n_uavs=3, n_users=6, agent_rewards=True, reward_channel="mean")
-    obs, _ = faded.reset(seed=3)
+    faded.reset(seed=3)
     mean.reset(seed=3)
     rng = np.random.default_rng(2)
     differs = 0
@@ -140,7 +140,7 @@ def test_mean_channel_reward_is_greedys_score_of_the_taken_action():
         a = int(rng.choice(valid))
         rates = scores[valid == a][0]
         lam = qos_penalty_exponent(rates, sim.cfg.qos_rate_bps, scores)
-        obs, r_faded, _, _, info_faded = faded.step(a)
+        _, r_faded, _, _, info_faded = faded.step(a)
         _, r, _, _, info = mean.step(a)
         assert r == pytest.approx(reward(rates.sum(), lam, 0.1), rel=1e-12)
         expected = [0.1 * rates[serving == u].sum() / 1e3 / 2.0**lam for u in range(3)]

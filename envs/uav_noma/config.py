@@ -285,14 +285,14 @@ class ScenarioConfig:
             _fail("debris_max_fraction", self.debris_max_fraction, "a fraction in [0, 1)")
         if self.street_width_m >= self.street_pitch_m:
             _fail("street_width_m", self.street_width_m, f"less than street_pitch_m ({self.street_pitch_m})")
-        if self.user_start_radius_m == 0 and not self._ccc_on_street():  # users start on it: fail now, not at reset
+        if self.user_start_radius_m == 0 and not self._ccc_on_street():  # users start there: fail now
             _fail(
                 "area_size_m",
                 self.area_size_m,
                 f"a side whose centre (the CCC, where users start when user_start_radius_m = 0) lies on a "
-                f"street: within street_width_m "
-                f"({self.street_width_m}) after a multiple of street_pitch_m ({self.street_pitch_m}) in x or y, "
-                f"on the cell_size_m ({self.cell_size_m}) raster (e.g. a multiple of 2 × street_pitch_m)",
+                f"street: within street_width_m ({self.street_width_m}) after a multiple of street_pitch_m "
+                f"({self.street_pitch_m}) in x or y, on the cell_size_m ({self.cell_size_m}) raster "
+                "(e.g. a multiple of 2 × street_pitch_m)",
             )
         if self.recluster_interval_s is not None and not self.recluster_interval_s > 0:
             _fail("recluster_interval_s", self.recluster_interval_s, "a positive number of seconds or None")

@@ -519,8 +519,13 @@ class UAVNomaEnv(gym.Env):
         """User rates (n_valid, K) of the acting UAV's valid actions on the mean channel (greedy's scores)."""
         sim = self.sim
         return candidate_rates_bps(
-            self.cfg, self.table, sim.links(mean_channel=True), self._turn, sim.valid_actions(),
-            self._lower_m, self._upper_m,
+            self.cfg,
+            self.table,
+            sim.links(mean_channel=True),
+            self._turn,
+            sim.valid_actions(),
+            self._lower_m,
+            self._upper_m,
         )
 
     def _start_turn(self) -> None:
