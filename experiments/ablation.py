@@ -27,6 +27,7 @@ write ``regression_ceiling_<encoder>_<N>.csv`` instead.
 
 A fifth, :func:`move_gear_decomposition`, asks the same of a TRAINED run: ``python -m experiments.ablation
 --decompose results/F7/sdqn_plus/seed0 ...`` → ``move_gear_decomposition.csv`` (validation episodes).
+A sixth, :func:`move_ranking`, looks at the moves alone: ``--move-ranking RUN ...`` → ``move_ranking.csv``.
 """
 
 from __future__ import annotations
@@ -40,7 +41,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from envs.uav_noma.actions import HOVER
+from envs.uav_noma.actions import HOVER, MOVES
 from envs.uav_noma.channel import draw_fading
 from envs.uav_noma.policies import GreedyPolicy
 from envs.uav_noma.reward import candidate_rates_bps, candidate_rewards
@@ -373,6 +374,76 @@ def move_gear_decomposition(run: Path, n_eval: int = 10) -> list[dict[str, Any]]
     return [{"run": str(run), **row} for row in _decomposition(q_values, spec["env_kwargs"], n_eval)]
 
 
+def move_scores(table: Any, valid: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """The best of ``values`` (n,) over each move's valid gears, shape (7,); −inf for a move not allowed."""
+    best = np.full(len(MOVES), -np.inf)
+    np.maximum.at(best, table.move[valid], values)
+    return best
+
+
+def move_ranking(run: Path, n_eval: int = 2) -> dict[str, Any]:
+    """Do a trained run's move preferences follow the one-step gain the greedy reference moves by?
+
+    Plays the run's final model on the first ``n_eval`` validation episodes. At every turn of a UAV with
+    users whose moves differ: the Q-value of each move (its best gear) against the greedy reference's
+    score of that move (its best gear, mean channel, :func:`true_rewards`). Returns one row: how often
+    the network's best move is the greedy one, Spearman ρ over the moves, the regret of the network's
+    move as a fraction of the best − worst score, the Q spread over the moves and over the gears of the
+    chosen move (reward units), the score spread over the moves as a fraction of the best, and the mean
+    altitude (m) the network flies at.
+    """
+    import torch
+    from scipy.stats import spearmanr
+
+    from experiments.evaluation import VALIDATION_SEEDS
+
+    spec = read_spec(run)
+    (final,) = run.glob("logs/*/*/UAVNoma-v0.zip")
+    model = load_model(final, spec["algo"])
+    env = gym.make("UAVNoma-v0", **spec["env_kwargs"])
+    sim, turns, altitude = env.unwrapped.sim, [], []
+    for episode_seed in VALIDATION_SEEDS[:n_eval]:
+        obs, _ = env.reset(seed=episode_seed)
+        done = False
+        while not done:
+            valid = sim.valid_actions()
+            with torch.no_grad():
+                q = model.q_net(model.policy.obs_to_tensor(obs)[0])[0].numpy()
+            q_move = move_scores(sim.table, valid, q[valid])
+            score = move_scores(sim.table, valid, true_rewards(sim, valid))
+            allowed = np.isfinite(q_move)
+            spread = np.ptp(score[allowed])
+            if sim.cluster_sizes[sim.acting_uav] > 0 and allowed.sum() > 2 and spread > 0:
+                chosen = int(np.argmax(q_move))
+                gears = valid[sim.table.move[valid] == chosen]
+                turns.append(
+                    (
+                        chosen == int(np.argmax(score)),
+                        spearmanr(q_move[allowed], score[allowed]).statistic,
+                        (score.max() - score[chosen]) / spread,
+                        np.ptp(q_move[allowed]),
+                        np.ptp(q[gears]),
+                        spread / score.max(),
+                    )
+                )
+            altitude.append(float(sim.uav_xyz_m[sim.acting_uav, 2]))
+            action, _ = model.predict(obs, deterministic=True)
+            obs, _, terminated, truncated, _ = env.step(int(action))
+            done = terminated or truncated
+    agree, rho, regret, q_moves, q_gears, score_spread = np.nanmean(np.array(turns, dtype=float), axis=0)
+    return {
+        "run": str(run),
+        "turns": len(turns),
+        "greedy_move_agreement": float(agree),
+        "spearman_moves": float(rho),
+        "regret_of_spread": float(regret),
+        "q_spread_moves": float(q_moves),
+        "q_spread_gears": float(q_gears),
+        "score_spread_of_best": float(score_spread),
+        "mean_altitude_m": float(np.mean(altitude)),
+    }
+
+
 def _write_rows(rows: list[dict[str, Any]], out: Path) -> None:
     """One CSV row per dict, the columns of the first (a missing value is written empty)."""
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -396,11 +467,24 @@ def main() -> None:
         nargs="+",
         help="only the move/gear decomposition of these trained run folders (their logs/ with the model)",
     )
+    parser.add_argument(
+        "--move-ranking",
+        type=Path,
+        nargs="+",
+        help="only the move ranking (Q per move against greedy's one-step score) of these trained runs",
+    )
     args = parser.parse_args()
-    if args.decompose:
-        missing = [str(run) for run in args.decompose if not any(run.glob("logs/*/*/UAVNoma-v0.zip"))]
+    for flag, runs in (("--decompose", args.decompose), ("--move-ranking", args.move_ranking)):
+        missing = [str(run) for run in runs or () if not any(run.glob("logs/*/*/UAVNoma-v0.zip"))]
         if missing:
-            parser.error(f"--decompose: no trained model (logs/*/*/UAVNoma-v0.zip) in {missing}")
+            parser.error(f"{flag}: no trained model (logs/*/*/UAVNoma-v0.zip) in {missing}")
+    if args.move_ranking:
+        rows = [move_ranking(run) for run in args.move_ranking]
+        for row in rows:
+            print(", ".join(f"{k} {v:.3f}" if isinstance(v, float) else f"{k} {v}" for k, v in row.items()))
+        _write_rows(rows, args.docs / "figures" / "move_ranking.csv")
+        return
+    if args.decompose:
         rows = [row for run in args.decompose for row in move_gear_decomposition(run)]
         for row in rows:
             print(f"{row['run']:45s} {row['policy']:28s} {row['mean_mb']:7.2f} Mb")

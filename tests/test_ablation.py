@@ -124,8 +124,16 @@ def test_move_gear_decomposition_takes_each_part_from_the_named_policy():
     assert table.move[chosen["gear"]] == own_move
 
 
-def test_decompose_without_a_trained_model_is_named(tmp_path: Path, monkeypatch, capsys):
-    monkeypatch.setattr("sys.argv", ["ablation", "--decompose", str(tmp_path)])
+def test_move_scores_take_the_best_gear_of_each_move():
+    """Actions 0..3 with moves 2, 2, 5, 0: move 2 → max(1, 4), move 5 → −3, move 0 → 0, others −inf."""
+    table = types.SimpleNamespace(move=np.array([2, 2, 5, 0, 6]))
+    best = ablation.move_scores(table, np.array([0, 1, 2, 3]), np.array([1.0, 4.0, -3.0, 0.0]))
+    assert best.tolist() == [0.0, -np.inf, 4.0, -np.inf, -np.inf, -3.0, -np.inf]
+
+
+@pytest.mark.parametrize("flag", ["--decompose", "--move-ranking"])
+def test_diagnostics_without_a_trained_model_name_it(flag: str, tmp_path: Path, monkeypatch, capsys):
+    monkeypatch.setattr("sys.argv", ["ablation", flag, str(tmp_path)])
     with pytest.raises(SystemExit):
         ablation.main()
-    assert f"no trained model (logs/*/*/UAVNoma-v0.zip) in ['{tmp_path}']" in capsys.readouterr().err
+    assert f"{flag}: no trained model (logs/*/*/UAVNoma-v0.zip) in ['{tmp_path}']" in capsys.readouterr().err
