@@ -666,6 +666,37 @@ def _decomposition_lines(docs_dir: Path | None) -> list[str]:
     ]
 
 
+def _move_ranking_lines(docs_dir: Path | None) -> list[str]:
+    """The move ranking of ``python -m experiments.ablation --move-ranking``, when present."""
+    rows = None if docs_dir is None else _diagnostic_rows(docs_dir, "move_ranking.csv")
+    if not rows:
+        return []
+    columns = (
+        ("greedy_move_agreement", "its best move is greedy's", "{:.0%}"),
+        ("spearman_moves", "Spearman ρ, Q vs greedy's score over the moves", "{:.2f}"),
+        ("regret_of_spread", "regret of its move (share of the best − worst score)", "{:.2f}"),
+        ("q_spread_moves", "Q spread over the moves (reward units)", "{:.1f}"),
+        ("q_spread_gears", "Q spread over the gears of its move", "{:.1f}"),
+        ("score_spread_of_best", "greedy's score spread over the moves ÷ the best", "{:.3f}"),
+        ("mean_altitude_m", "mean altitude (m)", "{:.1f}"),
+    )
+    runs = [r["run"] for r in rows]
+    return [
+        "Do the learned moves follow the one-step gain greedy moves by? (`python -m experiments.ablation "
+        "--move-ranking " + " ".join(runs) + "`, data [`figures/move_ranking.csv`](figures/move_ranking.csv)"
+        "): each final model flies 2 validation episodes; at every turn of a UAV with users, the Q-value "
+        "of each move (its best gear) against greedy's mean-channel score of that move (its best gear).",
+        "",
+        "| measure | " + " | ".join(f"`{run}`" for run in runs) + " |",
+        "|---|" + "---|" * len(runs),
+        *(
+            f"| {label} | " + " | ".join(fmt.format(float(r[key])) for r in rows) + " |"
+            for key, label, fmt in columns
+        ),
+        "",
+    ]
+
+
 def _sdqn_plus_section(
     infos: Mapping[str, FigureInfo],
     results: Results,
@@ -729,6 +760,7 @@ def _sdqn_plus_section(
         "",
         *_regression_lines(docs_dir),
         *_decomposition_lines(docs_dir),
+        *_move_ranking_lines(docs_dir),
         *_figure_section(info, results, budget, seeds, f4),
         *_commands("L", results, budget, seeds, f4),
     ]

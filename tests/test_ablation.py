@@ -137,3 +137,21 @@ def test_diagnostics_without_a_trained_model_name_it(flag: str, tmp_path: Path, 
     with pytest.raises(SystemExit):
         ablation.main()
     assert f"{flag}: no trained model (logs/*/*/UAVNoma-v0.zip) in ['{tmp_path}']" in capsys.readouterr().err
+
+
+def test_move_ranking_csv_is_reported_as_a_table(tmp_path: Path):
+    """ablation --move-ranking's CSV becomes one column per run in RESULTS.md, with its command."""
+    from experiments.report import _move_ranking_lines
+
+    assert _move_ranking_lines(tmp_path) == []  # no CSV, no section
+    row = {"run": "results/F7/sdqn_plus/seed0", "turns": 300, "greedy_move_agreement": 0.383}
+    row |= {"spearman_moves": 0.541, "regret_of_spread": 0.246, "q_spread_moves": 12.28}
+    row |= {"q_spread_gears": 59.25, "score_spread_of_best": 0.042, "mean_altitude_m": 87.5}
+    ablation._write_rows(
+        [row, {**row, "run": "results/F7/sdqn_plus/seed1"}], tmp_path / "figures" / "move_ranking.csv"
+    )
+    lines = _move_ranking_lines(tmp_path)
+    assert "--move-ranking results/F7/sdqn_plus/seed0 results/F7/sdqn_plus/seed1" in lines[0]
+    assert "| its best move is greedy's | 38% | 38% |" in lines
+    assert "| Spearman ρ, Q vs greedy's score over the moves | 0.54 | 0.54 |" in lines
+    assert "| mean altitude (m) | 87.5 | 87.5 |" in lines
