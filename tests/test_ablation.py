@@ -124,8 +124,34 @@ def test_move_gear_decomposition_takes_each_part_from_the_named_policy():
     assert table.move[chosen["gear"]] == own_move
 
 
-def test_decompose_without_a_trained_model_is_named(tmp_path: Path, monkeypatch, capsys):
-    monkeypatch.setattr("sys.argv", ["ablation", "--decompose", str(tmp_path)])
+def test_move_scores_take_the_best_gear_of_each_move():
+    """Actions 0..3 with moves 2, 2, 5, 0: move 2 → max(1, 4), move 5 → −3, move 0 → 0, others −inf."""
+    table = types.SimpleNamespace(move=np.array([2, 2, 5, 0, 6]))
+    best = ablation.move_scores(table, np.array([0, 1, 2, 3]), np.array([1.0, 4.0, -3.0, 0.0]))
+    assert best.tolist() == [0.0, -np.inf, 4.0, -np.inf, -np.inf, -3.0, -np.inf]
+
+
+@pytest.mark.parametrize("flag", ["--decompose", "--move-ranking"])
+def test_diagnostics_without_a_trained_model_name_it(flag: str, tmp_path: Path, monkeypatch, capsys):
+    monkeypatch.setattr("sys.argv", ["ablation", flag, str(tmp_path)])
     with pytest.raises(SystemExit):
         ablation.main()
-    assert f"no trained model (logs/*/*/UAVNoma-v0.zip) in ['{tmp_path}']" in capsys.readouterr().err
+    assert f"{flag}: no trained model (logs/*/*/UAVNoma-v0.zip) in ['{tmp_path}']" in capsys.readouterr().err
+
+
+def test_move_ranking_csv_is_reported_as_a_table(tmp_path: Path):
+    """ablation --move-ranking's CSV becomes one column per run in RESULTS.md, with its command."""
+    from experiments.report import _move_ranking_lines
+
+    assert _move_ranking_lines(tmp_path) == []  # no CSV, no section
+    row = {"run": "results/F7/sdqn_plus/seed0", "turns": 300, "greedy_move_agreement": 0.383}
+    row |= {"spearman_moves": 0.541, "regret_of_spread": 0.246, "q_spread_moves": 12.28}
+    row |= {"q_spread_gears": 59.25, "score_spread_of_best": 0.042, "mean_altitude_m": 87.5}
+    ablation._write_rows(
+        [row, {**row, "run": "results/F7/sdqn_plus/seed1"}], tmp_path / "figures" / "move_ranking.csv"
+    )
+    lines = _move_ranking_lines(tmp_path)
+    assert "--move-ranking results/F7/sdqn_plus/seed0 results/F7/sdqn_plus/seed1" in lines[0]
+    assert "| its best move is greedy's | 38% | 38% |" in lines
+    assert "| Spearman ρ, Q vs greedy's score over the moves | 0.54 | 0.54 |" in lines
+    assert "| mean altitude (m) | 87.5 | 87.5 |" in lines
