@@ -319,22 +319,23 @@ SDQN_PLUS_CANDIDATES: dict[str, tuple[str, dict[str, Any], dict[str, Any]]] = {
 The candidate that won (a per-agent potential and a set encoder, 3 seeds ``F7/sdqn_plus_agent_potential_set``,
 moved to ``F7/sdqn_plus``: the same configuration) is zoo_configs/sdqn_plus.yml (:data:`SDQN_PLUS`)."""
 SDQN_PLUS_NEXT: dict[str, tuple[str, dict[str, Any], dict[str, Any]]] = {
-    # variant: (what is added, hyperparameter overrides, env overrides); zoo_configs/sdqn_plus.yml
-    "local_reward": (
-        "a local reward (each UAV's own-turn sum collects its own users' part of every turn's reward)",
-        {"replay_buffer_kwargs": {"potential_key": "agent_potential", "reward_key": "agent_rewards"}},
-        {"agent_rewards": True},
+    # variant: (what is changed, hyperparameter overrides, env overrides); zoo_configs/sdqn_plus.yml
+    "global_reward": (
+        "the global reward (each UAV's own-turn sum collects every user's rate) instead of the local one",
+        {"replay_buffer_kwargs": {"potential_key": "agent_potential"}},
+        {"agent_rewards": False},
     ),
-    "local_reward_action_gap": (
-        "the local reward and advantage learning (α = 0.9, Bellemare et al. 2016)",
-        {
-            "replay_buffer_kwargs": {"potential_key": "agent_potential", "reward_key": "agent_rewards"},
-            "action_gap": 0.9,
-        },
-        {"agent_rewards": True},
+    "action_gap": (
+        "advantage learning (α = 0.9, Bellemare et al. 2016)",
+        {"action_gap": 0.9},
+        {},
     ),
 }
-"""SDQN+ (zoo_configs/sdqn_plus.yml) with one candidate added, chosen on validation episodes (§14)."""
+"""SDQN+ (zoo_configs/sdqn_plus.yml) with one ingredient changed (MODEL.md §14).
+
+``global_reward`` is the SDQN+ of before the local reward (its 5 seeds moved from ``F7/sdqn_plus``: the
+same configuration); the local reward's 5 seeds (``F7/sdqn_plus_local_reward``) are now ``F7/sdqn_plus``.
+``action_gap`` won two validation probes (``results/probes/probes.jsonl``, ``L3_local_al09``)."""
 
 
 def ladder_key(rung: str) -> str:

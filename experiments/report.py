@@ -747,8 +747,8 @@ def _sdqn_plus_section(
     lines += [
         "",
         "The ablation (default scenario; data [`figures/F7_ablation.csv`](figures/F7_ablation.csv)): SDQN+, "
-        "SDQN+ with a candidate added, SDQN+ v1 (`zoo_configs/sdqn_plus_v1.yml`, the first SDQN+), v1 with "
-        "one ingredient replaced by a candidate (the two that won, a set encoder and a per-agent "
+        "SDQN+ with one ingredient changed, SDQN+ v1 (`zoo_configs/sdqn_plus_v1.yml`, the first SDQN+), "
+        "v1 with one ingredient replaced by a candidate (the two that won, a set encoder and a per-agent "
         "potential, are SDQN+) or removed, and the paper's SDQN:",
         "",
         "| variant | final throughput (Mb) [95 % CI] | seeds | share of greedy [95 % CI] |",

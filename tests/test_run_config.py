@@ -138,17 +138,18 @@ EXPECTED: dict[str, dict[str, Any]] = {
         "callback": METRICS,
     },
 }
-# SDQN+ = v1 with a set encoder and the per-agent potential instead of the action-mean shaping.
+# SDQN+ = v1 with a set encoder, the per-agent potential instead of the action-mean shaping, a local reward.
 EXPECTED["sdqn_plus"] = {
     **EXPECTED["sdqn_plus_v1"],
     "policy_kwargs": {**EXPECTED["sdqn_plus_v1"]["policy_kwargs"], "set_key": "users"},
-    "replay_buffer_kwargs": {"potential_key": "agent_potential"},
+    "replay_buffer_kwargs": {"potential_key": "agent_potential", "reward_key": "agent_rewards"},
     "env_kwargs": {
         **EXPECTED["sdqn_plus_v1"]["env_kwargs"],
         "reward_shaping": "none",
         "agent_potential": "own_mean_rate",
         "shaping_scale": 50.0,
         "observe_user_set": True,
+        "agent_rewards": True,
     },
 }
 

@@ -72,6 +72,7 @@ EXPECTED_ENV_KWARGS = {
         "agent_potential": "own_mean_rate",
         "shaping_scale": 50.0,
         "observe_user_set": True,
+        "agent_rewards": True,
     },
     "maskppo": {},
 }
