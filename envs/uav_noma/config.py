@@ -13,11 +13,24 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 ACCESS_SCHEMES = ("noma", "oma")
 CHANNEL_MODELS = ("3gpp", "paper")
 REWARD_SHAPINGS = ("none", "action_mean", "mean_rate")
 AGENT_POTENTIALS = ("none", "own_mean_rate")
 REWARD_CHANNELS = ("faded", "mean")
+
+
+def on_street_line(corner_m: np.ndarray | float, pitch_m: float, width_m: float) -> np.ndarray:
+    """Whether a raster cell whose lower corner is at ``corner_m`` (m, along x or y) lies on a street line:
+    within ``width_m`` after a multiple of ``pitch_m`` (MODEL.md §3). Shared by the street map and the
+    config's check that the CCC is on a street."""
+    offset_m = np.mod(corner_m, pitch_m)
+    offset_m = np.where(np.isclose(offset_m, pitch_m), 0.0, offset_m)  # float residue of k·pitch
+    return offset_m < width_m
+
+
 PRESET_KEY = "preset"
 """The ``env_kwargs`` / :meth:`ScenarioConfig.from_mapping` key naming a scenario preset."""
 SCENARIO_PRESETS: dict[str, dict[str, Any]] = {
@@ -305,12 +318,9 @@ class ScenarioConfig:
             )
 
     def _ccc_on_street(self) -> bool:
-        """Whether the centre's cell is a street cell, by the raster rule of MODEL.md §3 (x = y)."""
+        """Whether the centre's cell is a street cell, by the street map's raster rule (x = y)."""
         corner_m = math.floor(self.area_size_m / 2 / self.cell_size_m + 1e-9) * self.cell_size_m
-        offset_m = math.fmod(corner_m, self.street_pitch_m)
-        if math.isclose(offset_m, self.street_pitch_m):  # float residue of k·pitch
-            offset_m = 0.0
-        return offset_m < self.street_width_m
+        return bool(on_street_line(corner_m, self.street_pitch_m, self.street_width_m))
 
     def _validate_scenario(self) -> None:
         """The seeds of the scenario and where users start (MODEL.md §3.3, §13)."""

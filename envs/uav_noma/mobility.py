@@ -21,7 +21,7 @@ import numpy as np
 from scipy.sparse import csr_array
 from scipy.sparse.csgraph import dijkstra
 
-from envs.uav_noma.config import ScenarioConfig
+from envs.uav_noma.config import ScenarioConfig, on_street_line
 
 __all__ = [
     "Routes",
@@ -143,9 +143,7 @@ def make_street_map(rng: np.random.Generator, cfg: ScenarioConfig | Mapping[str,
         raise ValueError(f"rng={rng!r} is invalid: expected a numpy.random.Generator")
     cell_m = float(cfg.cell_size_m)
     n = int(np.ceil(cfg.area_size_m / cell_m - 1e-9))  # a partial last cell still counts
-    offset_m = np.mod(np.arange(n) * cell_m, cfg.street_pitch_m)
-    offset_m = np.where(np.isclose(offset_m, cfg.street_pitch_m), 0.0, offset_m)  # float residue of k·pitch
-    street_line = offset_m < cfg.street_width_m
+    street_line = on_street_line(np.arange(n) * cell_m, cfg.street_pitch_m, cfg.street_width_m)
     is_street = street_line[:, None] | street_line[None, :]
     v_max = float(cfg.max_user_speed_mps)
     debris_mps = rng.uniform(0.0, cfg.debris_max_fraction * v_max, size=(n, n))
