@@ -152,7 +152,7 @@ def select_runs(
 
 
 # ---------------------------------------------------------------------- the worker (one run, own process)
-def _checkpoints(log_folder: Path, algo: str, turns: int, episodes: int) -> dict[float, Path]:
+def checkpoint_zips(log_folder: Path, algo: str, turns: int, episodes: int) -> dict[float, Path]:
     """Training episode → model zip: every checkpoint, plus the final model if no checkpoint has its step."""
     import re
 
@@ -171,7 +171,7 @@ def _checkpoints(log_folder: Path, algo: str, turns: int, episodes: int) -> dict
     return dict(sorted(points.items()))
 
 
-def _check_trained_env(log_folder: Path, algo: str, env_kwargs: Mapping[str, Any]) -> None:
+def check_trained_env(log_folder: Path, algo: str, env_kwargs: Mapping[str, Any]) -> None:
     """The env rl-zoo3 trained on (its saved ``config.yml``) must be the one the evaluation builds."""
     (config,) = log_folder.glob(f"{algo}/{ENV_ID}_*/{ENV_ID}/config.yml")
     from sb3_sdqn.cli_checks import read_run_yaml  # no object construction: the folder may be shared
@@ -208,8 +208,8 @@ def _evaluate_trained(folder: Path, spec: dict[str, Any]) -> dict[str, Any]:
 
     budget = spec["budget"]
     log_folder = folder / LOGS
-    _check_trained_env(log_folder, spec["algo"], spec["env_kwargs"])
-    points = _checkpoints(log_folder, spec["algo"], spec["turns_per_episode"], budget["episodes"])
+    check_trained_env(log_folder, spec["algo"], spec["env_kwargs"])
+    points = checkpoint_zips(log_folder, spec["algo"], spec["turns_per_episode"], budget["episodes"])
     chosen, f2_episodes = _select_eval_points(points, budget["episodes"], spec["eval_points"])
     f2_episodes = f2_episodes if spec["record_f2"] else []
     n_episodes, step_s = budget["n_eval_episodes"], ScenarioConfig.from_mapping(spec["env_kwargs"]).step_s

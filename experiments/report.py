@@ -12,6 +12,7 @@ with a verdict.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -767,6 +768,64 @@ def _sdqn_plus_section(
     return lines
 
 
+FLEET_PRESETS = ("fleet_10_50",)
+"""The presets ``python -m experiments.fleet`` has a config for (README "Large fleets")."""
+
+
+def _fleet_cell(row: Mapping[str, str], greedy_mb: float) -> str:
+    """``mean [low, high] | share of greedy`` of one row of a fleet CSV."""
+    mean, low, high = (float(row[k]) for k in ("mean", "ci_low", "ci_high"))
+    return f"{mean:.2f} [{low:.2f}, {high:.2f}] | {100 * mean / greedy_mb:.0f} %"
+
+
+def _fleet_section(docs_dir: Path | None) -> list[str]:
+    """SDQN+ on a large fleet (``python -m experiments.fleet``), when its figure is there."""
+    import json
+
+    lines: list[str] = []
+    for preset in FLEET_PRESETS:
+        rows = None if docs_dir is None else read_rows(docs_dir / "figures" / f"{preset}.csv")
+        meta_path = None if docs_dir is None else docs_dir / "figures" / f"{preset}.json"
+        if not rows or meta_path is None or not meta_path.is_file():
+            continue
+        meta = json.loads(meta_path.read_text())
+        by_policy: dict[str, list[dict[str, str]]] = {}
+        for row in rows:
+            by_policy.setdefault(row["policy"], []).append(row)
+        curve = sorted(by_policy["sdqn_plus"], key=lambda r: float(r["episode"]))
+        greedy = float(by_policy["greedy"][0]["mean"])
+        best = max(curve, key=lambda r: float(r["mean"]))
+
+        wall = meta.get("train_wall_s")
+        cell = functools.partial(_fleet_cell, greedy_mb=greedy)
+        lines += [
+            f"### SDQN+ at U = {meta['n_uavs']}, K = {meta['n_users']} (preset `{preset}`)",
+            "",
+            f"`{meta['command']}`: one training seed ({meta['seed']}) of `{meta['conf_file']}`"
+            + (f" with `{json.dumps(meta['params'])}`" if meta["params"] else "")
+            + f", {meta['episodes']} episodes of {meta['turns_per_episode']} turns"
+            + (f" ({wall / 60:.0f} min of training here)" if wall else "")
+            + f", each checkpoint on the first {meta['n_eval_episodes']} evaluation episodes (MODEL.md §12; "
+            "mean and 95 % bootstrap CI over those episodes, not over seeds: one seed is not a claim). "
+            "The training command it ran:",
+            "",
+            f"```bash\n{meta['train_command'].replace(f'{ROOT}/', '')}\n```",
+            "",
+            f"![SDQN+ at {preset}](figures/{preset}.png)",
+            "",
+            "| policy | throughput (Mb) [95 % CI] | share of greedy |",
+            "|---|---|---|",
+            f"| SDQN+, final (episode {float(curve[-1]['episode']):g}) | {cell(curve[-1])} |",
+            f"| SDQN+, best checkpoint (episode {float(best['episode']):g}) | {cell(best)} |",
+            *(f"| {policy} | {cell(by_policy[policy][0])} |" for policy in ("greedy", "circular")),
+            "",
+            f"Data: [`figures/{preset}.csv`](figures/{preset}.csv), "
+            f"[`figures/{preset}.json`](figures/{preset}.json).",
+            "",
+        ]
+    return ["## Large fleets (beyond the paper)", "", *lines] if lines else []
+
+
 def _definitions() -> list[str]:
     margin = f"{EQUIVALENCE_MARGIN:.0%}"
     return [
@@ -905,6 +964,7 @@ def write_report(
         *_losses_section(results, docs_dir),
         *_commands("D1", results, budget, seeds, f4_seeds),
         *_sdqn_plus_section(infos, results, docs_dir, budget, seeds, f4_seeds),
+        *_fleet_section(docs_dir),
         "## Figures",
         "",
     ]
