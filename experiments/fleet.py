@@ -190,7 +190,8 @@ def plot(rows: Sequence[Sequence[Any]], meta: Mapping[str, Any], path: Path) -> 
     ax.set_xlabel("training episode")
     ax.set_ylabel("throughput per episode (Mb)")
     ax.set_title(f"SDQN+ at U = {meta['n_uavs']}, K = {meta['n_users']} (preset {meta['preset']})")
-    ax.legend(loc="lower right", fontsize=8)
+    ax.set_ylim(bottom=0)
+    ax.legend(loc="best", fontsize=8)
     footer = (
         f"{meta['episodes']} training episodes of {meta['turns_per_episode']} turns, evaluation every "
         f"{meta['eval_every']} episodes on the first {meta['n_eval_episodes']} evaluation episodes; band: "
