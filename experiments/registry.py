@@ -320,22 +320,21 @@ The candidate that won (a per-agent potential and a set encoder, 3 seeds ``F7/sd
 moved to ``F7/sdqn_plus``: the same configuration) is zoo_configs/sdqn_plus.yml (:data:`SDQN_PLUS`)."""
 SDQN_PLUS_NEXT: dict[str, tuple[str, dict[str, Any], dict[str, Any]]] = {
     # variant: (what is changed, hyperparameter overrides, env overrides); zoo_configs/sdqn_plus.yml
+    "no_action_gap": ("α = 0 (no advantage learning)", {"action_gap": 0.0}, {}),
     "global_reward": (
-        "the global reward (each UAV's own-turn sum collects every user's rate) instead of the local one",
-        {"replay_buffer_kwargs": {"potential_key": "agent_potential"}},
+        "the global reward (each UAV's own-turn sum collects every user's rate) instead of the local one, "
+        "and no advantage learning",
+        {"replay_buffer_kwargs": {"potential_key": "agent_potential"}, "action_gap": 0.0},
         {"agent_rewards": False},
     ),
-    "action_gap": (
-        "advantage learning (α = 0.9, Bellemare et al. 2016)",
-        {"action_gap": 0.9},
-        {},
-    ),
 }
-"""SDQN+ (zoo_configs/sdqn_plus.yml) with one ingredient changed (MODEL.md §14).
+"""SDQN+ (zoo_configs/sdqn_plus.yml) with one ingredient changed (MODEL.md §14): the SDQN+ of before each
+ingredient that won.
 
-``global_reward`` is the SDQN+ of before the local reward (its 5 seeds moved from ``F7/sdqn_plus``: the
-same configuration); the local reward's 5 seeds (``F7/sdqn_plus_local_reward``) are now ``F7/sdqn_plus``.
-``action_gap`` won two validation probes (``results/probes/probes.jsonl``, ``L3_local_al09``)."""
+``no_action_gap`` is the SDQN+ of before advantage learning (its 5 seeds moved from ``F7/sdqn_plus``: the
+same configuration; advantage learning's 5 seeds, ``F7/sdqn_plus_action_gap``, are now ``F7/sdqn_plus``).
+``global_reward`` is the SDQN+ of before the local reward (its 5 seeds moved from ``F7/sdqn_plus`` then:
+the same configuration, which had no advantage learning either)."""
 
 
 def ladder_key(rung: str) -> str:

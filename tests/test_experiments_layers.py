@@ -23,7 +23,7 @@ LAYERS: tuple[frozenset[str], ...] = (
     frozenset({"results"}),  # folder layout, markers, locks, CSV I/O
     frozenset({"metrics", "launch"}),  # per-seed numbers, ratios, claims; a run's train arguments
     frozenset({"campaign", "figures", "report", "check"}),  # runner, plots, Markdown, validation
-    frozenset({"__main__", "ablation", "probe"}),  # entry points and diagnostics
+    frozenset({"__main__", "ablation", "probe", "fleet"}),  # entry points and diagnostics
 )
 LAYER = {name: i for i, names in enumerate(LAYERS) for name in names}
 MODULES = sorted(p.stem for p in EXPERIMENTS.glob("*.py"))

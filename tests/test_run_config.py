@@ -138,9 +138,11 @@ EXPECTED: dict[str, dict[str, Any]] = {
         "callback": METRICS,
     },
 }
-# SDQN+ = v1 with a set encoder, the per-agent potential instead of the action-mean shaping, a local reward.
+# SDQN+ = v1 with a set encoder, the per-agent potential instead of the action-mean shaping, a local reward
+# and advantage learning.
 EXPECTED["sdqn_plus"] = {
     **EXPECTED["sdqn_plus_v1"],
+    "action_gap": 0.9,
     "policy_kwargs": {**EXPECTED["sdqn_plus_v1"]["policy_kwargs"], "set_key": "users"},
     "replay_buffer_kwargs": {"potential_key": "agent_potential", "reward_key": "agent_rewards"},
     "env_kwargs": {
