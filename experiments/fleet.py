@@ -87,6 +87,9 @@ def make_spec(
     from sb3_sdqn.zoo import merge_env_kwargs
 
     env = merge_env_kwargs(fleet_env_kwargs(), env_kwargs)
+    folder = Path(folder)
+    if folder.is_absolute() and folder.is_relative_to(ROOT):  # a clone's spec is the same anywhere
+        folder = folder.relative_to(ROOT)
     ScenarioConfig.from_mapping(env)  # a bad env setting fails here, before anything is written
     turns = turns_per_episode(env)
     train = {
@@ -152,13 +155,13 @@ def train(folder: Path, spec: Mapping[str, Any], force: bool) -> float | None:
     folder.mkdir(parents=True)
     (folder / "spec.json").write_text(json.dumps(spec, indent=2) + "\n")
     started = time.time()
-    run(**spec["train"])
+    run(**{**spec["train"], "log_folder": str(ROOT / spec["train"]["log_folder"])})  # ROOT / abs = abs
     return time.time() - started
 
 
 def evaluate_run(folder: Path, spec: Mapping[str, Any], n_episodes: int) -> list[list[Any]]:
     """Each checkpoint of the run on the first ``n_episodes`` evaluation episodes: CSV rows."""
-    log_folder = folder / LOGS
+    log_folder = ROOT / spec["train"]["log_folder"]
     check_trained_env(log_folder, ALGO, spec["env_kwargs"])
     points = checkpoint_zips(log_folder, ALGO, spec["turns_per_episode"], spec["episodes"])
     rows = []
