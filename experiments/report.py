@@ -720,7 +720,12 @@ def _sdqn_plus_section(
         "(seeds 20000–20019), never on the evaluation episodes below. "
         f"SDQN+ (`make train ALGO=sdqn_plus`): {_fmt_final(plus)} Mb, {_fmt_share(plus)} of greedy "
         f"({plus['n_seeds']} seed(s)); the paper's SDQN: {_fmt_final(paper)} Mb, {_fmt_share(paper)}. "
-        + ("**The goal is not reached.**" if not plus["share_of_greedy"] >= 0.8 else "The goal is reached."),
+        + (
+            f"**The goal is not reached** (the point estimate is {100 * plus['share_of_greedy']:.2f} % of "
+            "greedy's throughput)."
+            if not plus["share_of_greedy"] >= 0.8
+            else "The goal is reached."
+        ),
         "",
         "The ladder of SDQN+ v1 (`zoo_configs/sdqn_plus_v1.yml`, MODEL.md §14.2; each rung adds one "
         "difficulty; final throughput, mean and 95 % CI over seeds, and its share of greedy on the same "
