@@ -35,7 +35,7 @@ import numpy as np
 from experiments import stats
 from experiments.campaign import check_trained_env, checkpoint_zips
 from experiments.evaluation import EVAL_SEEDS, evaluate, load_model
-from experiments.launch import train_command, turns_per_episode
+from experiments.launch import checkpoint_args, train_command, turns_per_episode
 from experiments.registry import ENV_ID, ROOT
 from experiments.results import LOGS, write_csv
 
@@ -95,10 +95,7 @@ def make_spec(
     train = {
         "algo": ALGO, "env_id": ENV_ID, "gym_packages": ["envs"], "conf_file": str(CONF_FILE),
         "log_folder": str(folder / LOGS), "seed": seed, "n_timesteps": episodes * turns,
-        "extra_args": [
-            "--eval-freq", "-1",  # evaluation follows, on the fixed evaluation episodes (MODEL.md §12)
-            "--save-freq", str(eval_every * turns), "--device", "cpu", "--num-threads", "1",
-        ],
+        "extra_args": checkpoint_args(eval_every * turns),
         "env_kwargs": dict(env_kwargs), "hyperparams": dict(params),
     }  # fmt: skip
     return {
@@ -159,7 +156,7 @@ def train(folder: Path, spec: Mapping[str, Any], force: bool) -> float | None:
     return time.time() - started
 
 
-def evaluate_run(folder: Path, spec: Mapping[str, Any], n_episodes: int) -> list[list[Any]]:
+def evaluate_run(spec: Mapping[str, Any], n_episodes: int) -> list[list[Any]]:
     """Each checkpoint of the run on the first ``n_episodes`` evaluation episodes: CSV rows."""
     log_folder = ROOT / spec["train"]["log_folder"]
     check_trained_env(log_folder, ALGO, spec["env_kwargs"])
@@ -219,7 +216,7 @@ def run_fleet(
 
     train_wall_s = train(folder, spec, force)
     started = time.time()
-    rows = evaluate_run(folder, spec, eval_episodes)
+    rows = evaluate_run(spec, eval_episodes)
     for policy in REFERENCES:
         result = evaluate(policy, spec["env_kwargs"], eval_episodes, seeds=EVAL_SEEDS)
         rows.append(_row(policy, 0, result.throughput_mb))
@@ -229,9 +226,9 @@ def run_fleet(
     preset = spec["env_kwargs"]["preset"]
     out = Path(docs) / "figures"
     out.mkdir(parents=True, exist_ok=True)
-    old = out / f"{preset}.json"
-    if train_wall_s is None and old.is_file():  # training reused: keep the wall time it took
-        train_wall_s = json.loads(old.read_text()).get("train_wall_s")
+    meta_path = out / f"{preset}.json"
+    if train_wall_s is None and meta_path.is_file():  # training reused: keep the wall time it took
+        train_wall_s = json.loads(meta_path.read_text()).get("train_wall_s")
     meta = {
         "preset": preset, "n_uavs": cfg.n_uavs, "n_users": cfg.n_users, "seed": spec["train"]["seed"],
         "episodes": spec["episodes"], "eval_every": spec["eval_every"], "n_eval_episodes": eval_episodes,
@@ -243,7 +240,7 @@ def run_fleet(
     }  # fmt: skip
     write_csv(out / f"{preset}.csv", CSV_HEADER, rows)
     plot(rows, meta, out / f"{preset}.png")
-    old.write_text(json.dumps(meta, indent=2) + "\n")
+    meta_path.write_text(json.dumps(meta, indent=2) + "\n")
     return meta
 
 

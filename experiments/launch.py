@@ -63,6 +63,17 @@ def turns_per_episode(env_kwargs: Mapping[str, Any]) -> int:
     return cfg.n_steps * cfg.n_uavs
 
 
+def checkpoint_args(save_every_turns: int) -> list[str]:
+    """The rl-zoo3 flags of a training that is evaluated afterwards on its checkpoints.
+
+    No rl-zoo3 evaluation (the fixed evaluation episodes follow, MODEL.md §12), a checkpoint every
+    ``save_every_turns`` turns, CPU, one torch thread.
+    """
+    return [
+        "--eval-freq", "-1", "--save-freq", str(save_every_turns), "--device", "cpu", "--num-threads", "1"
+    ]  # fmt: skip
+
+
 def train_kwargs(run: Run, budget: Budget, log_folder: Path) -> dict[str, Any]:
     """The keyword arguments of ``sb3_sdqn.train.run`` for ``run`` (stored in ``spec.json`` as ``train``).
 
@@ -79,11 +90,7 @@ def train_kwargs(run: Run, budget: Budget, log_folder: Path) -> dict[str, Any]:
         "conf_file": str(Path("zoo_configs") / f"{spec.algo}.yml"),
         "log_folder": str(log_folder), "seed": run.seed,
         "n_timesteps": budget.episodes * turns,
-        "extra_args": [
-            "--eval-freq", "-1",  # evaluation follows, on the fixed evaluation seeds (MODEL.md §12)
-            "--save-freq", str(budget.eval_every * turns),
-            "--device", "cpu", "--num-threads", "1",
-        ],
+        "extra_args": checkpoint_args(budget.eval_every * turns),
         "env_kwargs": merge_env_kwargs(budget.env_kwargs, variant_env_kwargs(spec, run.seed)),
         "hyperparams": {**budget.params.get(spec.algo, {}), **spec.params},
     }  # fmt: skip

@@ -788,10 +788,10 @@ def _fleet_section(docs_dir: Path | None) -> list[str]:
     import json
 
     lines: list[str] = []
-    for preset in FLEET_PRESETS:
-        rows = None if docs_dir is None else read_rows(docs_dir / "figures" / f"{preset}.csv")
-        meta_path = None if docs_dir is None else docs_dir / "figures" / f"{preset}.json"
-        if not rows or meta_path is None or not meta_path.is_file():
+    for preset in FLEET_PRESETS if docs_dir is not None else ():
+        rows = read_rows(docs_dir / "figures" / f"{preset}.csv")
+        meta_path = docs_dir / "figures" / f"{preset}.json"
+        if not rows or not meta_path.is_file():
             continue
         meta = json.loads(meta_path.read_text())
         by_policy: dict[str, list[dict[str, str]]] = {}
@@ -800,7 +800,6 @@ def _fleet_section(docs_dir: Path | None) -> list[str]:
         curve = sorted(by_policy["sdqn_plus"], key=lambda r: float(r["episode"]))
         greedy = float(by_policy["greedy"][0]["mean"])
         best = max(curve, key=lambda r: float(r["mean"]))
-
         wall = meta.get("train_wall_s")
         cell = functools.partial(_fleet_cell, greedy_mb=greedy)
         lines += [
