@@ -35,6 +35,7 @@ from experiments.metrics import (
     RECLUSTER_S,
     F4Point,
     ablation_table,
+    budget_table,
     curve_stats,
     evaluate_claim,
     f4_point_estimate,
@@ -68,6 +69,7 @@ from experiments.registry import (
     REGIME_FIGURES,
     REGIME_TEXT,
     SDQN,
+    SDQN_PLUS,
     SDQN_PLUS_V1,
     SPECS,
     budget_text,
@@ -518,8 +520,35 @@ def figure_f7(results: Results, out: Path) -> FigureInfo:
         f"mean over training seeds, band {stats.INTERVAL_METHOD}; references: 95 % bootstrap CI over the "
         "evaluation episodes."
     )
-    extra = {"ablation": ablation.to_dict("records"), "ladder": ladder.to_dict("records")}
+    extra = {
+        "ablation": ablation.to_dict("records"),
+        "ladder": ladder.to_dict("records"),
+        "budgets": _budgets_figure(results, out).to_dict("records"),
+    }
     return FigureInfo("F7", title, caption, "F7.png", "F7.csv", counts, extra)
+
+
+def _budgets_figure(results: Results, out: Path) -> pd.DataFrame:
+    """SDQN+ trained for longer (:meth:`Results.other_budgets`): ``F7_budgets.{png,csv}`` (its curves
+    against greedy's band) and ``F7_budgets_table.csv`` (final throughput and share of greedy per budget)."""
+    table = budget_table(results)
+    fig, ax = _figure()
+    found = {r.budget()["name"]: r for r in (results, *results.other_budgets().values()) if r.budget()}
+    frames = []
+    for name, episodes in zip(table["budget"], table["episodes"], strict=True):
+        runs = found[name].get(SDQN_PLUS)
+        curve = curve_stats(runs)
+        _plot_band(ax, curve["episode"], curve, f"SDQN+, {episodes} episodes ({len(runs)} seeds)")
+        frames.append(
+            curve.assign(variant=SDQN_PLUS, label=SPECS[SDQN_PLUS].label, budget=name, interval_over="seeds")
+        )
+    x_max = float(table["episodes"].max()) if len(table) else 1.0
+    frames += _reference_lines(ax, results, F7_REFERENCES, x_max, {})
+    _finish_axes(ax, "training episode", CURVE_Y, "F7: SDQN+ by training budget", not len(table))
+    _save(fig, out / "F7_budgets.png", f"{INTERVAL_FOOTER}; references: horizontal lines")
+    _write_csv(pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(), out / "F7_budgets.csv")
+    _write_csv(table, out / "F7_budgets_table.csv")
+    return table
 
 
 # ---------------------------------------------------------------------- F6

@@ -368,6 +368,28 @@ def ablation_table(results: Results) -> pd.DataFrame:
     return pd.DataFrame([share_row(k, results.get(k), greedy) for k in keys])
 
 
+def _eval_episodes(budget: Mapping[str, Any]) -> tuple[str, int]:
+    return budget.get("eval_set", "evaluation"), budget["n_eval_episodes"]
+
+
+def budget_table(results: Results) -> pd.DataFrame:
+    """SDQN+ at this folder's budget and at each other budget kept inside it (:meth:`Results.other_budgets`),
+    against this folder's greedy: every budget is evaluated on the same episodes (others are left out)."""
+    greedy, own = results.get(GREEDY), results.budget()
+    rows = []
+    for found in (results, *results.other_budgets().values()):
+        budget, runs = found.budget(), found.get(SDQN_PLUS)
+        if not runs or budget is None or own is None:
+            continue
+        if _eval_episodes(budget) != _eval_episodes(own):
+            continue
+        rows.append(
+            {"budget": budget["name"], "episodes": budget["episodes"], **share_row(SDQN_PLUS, runs, greedy)}
+        )
+    columns = ["budget", "episodes", *share_row(SDQN_PLUS, [], []).keys()]
+    return pd.DataFrame(rows, columns=columns).sort_values("episodes", ignore_index=True)
+
+
 def ladder_table(results: Results) -> pd.DataFrame:
     """SDQN+ on each rung of the ladder (MODEL.md §14.2) beside greedy on the same env."""
     rows = []

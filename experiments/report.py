@@ -13,7 +13,7 @@ with a verdict.
 from __future__ import annotations
 
 import functools
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -698,6 +698,56 @@ def _move_ranking_lines(docs_dir: Path | None) -> list[str]:
     ]
 
 
+GOAL_SHARE = 0.8
+"""SDQN+'s goal (MODEL.md §14): a final throughput of at least this share of greedy's, default scenario."""
+
+
+def _goal_sentence(plus: Mapping[str, Any], budgets: Sequence[Mapping[str, Any]], seeds: int) -> str:
+    """Whether SDQN+ reaches its goal at the paper's budget, else at the shortest longer budget that does
+    (with the full number of seeds)."""
+    if plus["share_of_greedy"] >= GOAL_SHARE:
+        return "The goal is reached within the paper's budget."
+    missed = (
+        f"At the paper's budget **the goal is not reached** (the point estimate is "
+        f"{100 * plus['share_of_greedy']:.2f} % of greedy's throughput)"
+    )
+    longer = [
+        r
+        for r in budgets
+        if r["budget"] != "paper" and r["n_seeds"] >= seeds and r["share_of_greedy"] >= GOAL_SHARE
+    ]
+    if not longer:
+        tried = any(r["budget"] != "paper" for r in budgets)
+        return missed + (", nor at a longer budget (below)." if tried else ".")
+    best = min(longer, key=lambda r: r["episodes"])
+    return (
+        f"{missed}; **it is reached with {best['episodes']} training episodes**: {_fmt_final(best)} Mb, "
+        f"{_fmt_share(best)} of greedy ({best['n_seeds']} seeds; below)."
+    )
+
+
+def _budgets_lines(budgets: Sequence[Mapping[str, Any]]) -> list[str]:
+    """SDQN+ at the paper's budget and at the longer ones kept in ``results/<budget>/``, if any."""
+    if not any(r["budget"] != "paper" for r in budgets):
+        return []
+    longer = next(r for r in budgets if r["budget"] != "paper")
+    return [
+        "The same SDQN+ trained for longer (e.g. `python -m experiments.campaign --episodes "
+        f"{longer['episodes']} --only F7 --variants sdqn_plus --seeds 5 -j 2 --results "
+        f"results/{longer['budget']}`), evaluated on the same episodes against the same greedy; final = the "
+        "mean of the evaluation points after 5/6 of each budget (data "
+        "[`figures/F7_budgets_table.csv`](figures/F7_budgets_table.csv), curves "
+        "[`figures/F7_budgets.csv`](figures/F7_budgets.csv)):",
+        "",
+        "| training episodes | final throughput (Mb) [95 % CI] | seeds | share of greedy [95 % CI] |",
+        "|---|---|---|---|",
+        *(f"| {r['episodes']} | {_fmt_final(r)} | {r['n_seeds']} | {_fmt_share(r)} |" for r in budgets),
+        "",
+        "![F7: SDQN+ by training budget](figures/F7_budgets.png)",
+        "",
+    ]
+
+
 def _sdqn_plus_section(
     infos: Mapping[str, FigureInfo],
     results: Results,
@@ -720,13 +770,9 @@ def _sdqn_plus_section(
         "(seeds 20000–20019), never on the evaluation episodes below. "
         f"SDQN+ (`make train ALGO=sdqn_plus`): {_fmt_final(plus)} Mb, {_fmt_share(plus)} of greedy "
         f"({plus['n_seeds']} seed(s)); the paper's SDQN: {_fmt_final(paper)} Mb, {_fmt_share(paper)}. "
-        + (
-            f"**The goal is not reached** (the point estimate is {100 * plus['share_of_greedy']:.2f} % of "
-            "greedy's throughput)."
-            if not plus["share_of_greedy"] >= 0.8
-            else "The goal is reached."
-        ),
+        + _goal_sentence(plus, info.extra.get("budgets", []), seeds),
         "",
+        *_budgets_lines(info.extra.get("budgets", [])),
         "The ladder of SDQN+ v1 (`zoo_configs/sdqn_plus_v1.yml`, MODEL.md §14.2; each rung adds one "
         "difficulty; final throughput, mean and 95 % CI over seeds, and its share of greedy on the same "
         "env):",

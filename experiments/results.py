@@ -301,6 +301,18 @@ class Results:
     def get(self, key: str) -> list[RunData]:
         return self.runs.get(key, [])
 
+    def other_budgets(self) -> dict[str, Results]:
+        """Campaigns of other budgets kept inside this folder (``--results <root>/<budget name>``).
+
+        Their runs sit one level deeper than this folder's own, so :meth:`load` never mixes them in; a
+        folder counts only when it is named after the budget its runs were done with.
+        """
+        folders = (p for p in sorted(self.root.iterdir()) if p.is_dir()) if self.root.is_dir() else ()
+        found = {p.name: Results.load(p) for p in folders if any(p.glob(f"*/*/seed*/{DONE}"))}
+        return {
+            name: results for name, results in found.items() if (results.budget() or {}).get("name") == name
+        }
+
     def budget(self) -> dict[str, Any] | None:
         for runs in self.runs.values():
             return runs[0].meta["budget"]

@@ -540,3 +540,39 @@ def test_ladder_rungs_add_one_difficulty_each() -> None:
     assert (l2.params, l2.env_kwargs) == ({}, {"map_seed": 7})
     assert "sdqn_plus_L3" not in rungs and "F7/sdqn_plus_v1" in registry.FIGURE_RUNS["L"]  # L3: v1 itself
     assert all(s.algo == "sdqn_plus_v1" for s in rungs.values())
+
+
+def _done_run(root: Path, key: str, seed: int, budget: dict, curve: list[float]) -> None:
+    """A finished run on disk: its evaluation curve (2 episodes per point, one per evaluation episode)."""
+    figure, variant = key.split("/")
+    folder = root / figure / variant / f"seed{seed}"
+    folder.mkdir(parents=True)
+    episodes = np.linspace(0, budget["episodes"], len(curve))
+    table = {"episode": episodes, "mean_throughput_mb": curve}
+    table |= {f"seed{10000 + i}": curve for i in range(2)}
+    pd.DataFrame(table).to_csv(folder / "eval_curve.csv", index=False)
+    mark_done(folder, {"figure": figure, "variant": variant, "seed": seed, "budget": budget})
+
+
+def test_longer_budgets_sit_inside_the_results_folder_and_share_its_greedy(tmp_path: Path) -> None:
+    """``--results results/episodes400``: its SDQN+ is a row of F7's budget table, never a run of results/."""
+    from experiments.metrics import budget_table
+
+    paper = {"name": "paper", "episodes": 300, "eval_set": "evaluation", "n_eval_episodes": 2}
+    longer = {**paper, "name": "episodes400", "episodes": 400}
+    _done_run(tmp_path, registry.GREEDY, 0, paper, [10.0])
+    for seed, final in enumerate((6.0, 8.0)):
+        _done_run(tmp_path, registry.SDQN_PLUS, seed, paper, [1.0, 4.0, final])
+        _done_run(tmp_path / "episodes400", registry.SDQN_PLUS, seed, longer, [1.0, 4.0, final + 2])
+    _done_run(tmp_path / "misnamed", registry.SDQN_PLUS, 0, longer, [1.0, 9.0, 9.0])  # not its budget
+    validation = {**longer, "name": "episodes500", "episodes": 500, "eval_set": "validation"}
+    _done_run(tmp_path / "episodes500", registry.SDQN_PLUS, 0, validation, [1.0, 9.0, 9.0])
+
+    found = Results.load(tmp_path)
+    assert len(found.get(registry.SDQN_PLUS)) == 2
+    assert sorted(found.other_budgets()) == ["episodes400", "episodes500"]
+    table = budget_table(found)  # episodes500 plays other episodes than greedy: left out
+    assert table["budget"].tolist() == ["paper", "episodes400"]
+    assert table["final_mb"].tolist() == pytest.approx([7.0, 9.0])
+    assert table["share_of_greedy"].tolist() == pytest.approx([0.7, 0.9])
+    assert table["n_seeds"].tolist() == [2, 2]
