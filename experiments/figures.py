@@ -625,13 +625,15 @@ def table_t1(results: Results, out: Path, regime: str = GENERALIZATION) -> Figur
 
 # ---------------------------------------------------------------------- the regimes side by side
 def table_regimes(results: Results, out: Path) -> FigureInfo:
-    """F5's schemes in both regimes: final throughput, share of greedy, gain over the untrained network."""
+    """F5's schemes and SDQN+ in both regimes: final throughput, share of greedy, gain over the untrained
+    network."""
     table = regime_table(results)
     _write_csv(table, out / "regimes.csv")
     keys = [in_regime(key, regime) for key, regime in zip(table["variant"], table["regime"], strict=True)]
     counts = {key: len(results.get(key)) for key in keys}
     caption = (
-        "**Regimes.** F5's schemes in the paper regime and in the generalization regime (MODEL.md §13): "
+        "**Regimes.** F5's schemes and SDQN+ (F7) in the paper regime and in the generalization regime "
+        "(MODEL.md §13): "
         "final throughput (mean over training seeds, "
         f"{stats.INTERVAL_METHOD}); its share of greedy's in the same regime (paper regime: paired by "
         "training seed, as seed s of both plays scenario 1000 + s; generalization regime: greedy's one "

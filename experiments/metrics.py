@@ -308,10 +308,11 @@ def share_of_reference(runs: Sequence[RunData], reference: Sequence[RunData]) ->
 
 
 def regime_table(results: Results) -> pd.DataFrame:
-    """F5's schemes in both regimes (MODEL.md §13): final throughput, its share of greedy in the same
-    regime (:func:`share_of_reference`) and, for the learned ones, the gain over the untrained network."""
+    """F5's schemes and SDQN+ in both regimes (MODEL.md §13): final throughput, its share of greedy in the
+    same regime (:func:`share_of_reference`) and, for the learned ones, the gain over the untrained
+    network."""
     rows = []
-    for key in (*F5_LEARNED, *F5_REFERENCES):
+    for key in (*F5_LEARNED, SDQN_PLUS, *F5_REFERENCES):
         for regime in REGIMES:
             runs = results.get(in_regime(key, regime))
             final = final_estimate(runs) if runs else None

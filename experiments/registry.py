@@ -529,6 +529,11 @@ _PAPER_REGIME_FIGURE_RUNS: dict[str, tuple[str, ...]] = {
     )
     for f in REGIME_FIGURES
 }
+_PAPER_REGIME_FIGURE_RUNS[figure_id("F7", PAPER_REGIME)] = tuple(
+    in_regime(k, PAPER_REGIME) for k in (SDQN_PLUS, GREEDY)
+)
+"""SDQN+ in the paper regime (its goal there: ≥ 0.9 × greedy, MODEL.md §14), beside greedy on the same
+scenarios; a run group without a figure of its own: the report reads it in "The regimes side by side"."""
 RUNS: tuple[RunSpec, ...] = (
     *_GENERALIZATION_RUNS,
     *(
@@ -543,7 +548,7 @@ FIGURE_RUNS: dict[str, tuple[str, ...]] = {**_GENERALIZATION_FIGURE_RUNS, **_PAP
 report's. ``<figure>_paper`` is the figure in the paper regime."""
 FIGURES = tuple(FIGURE_RUNS)
 REQUIRED_SEEDS = {"F1": 5, "F3": 5, "F5": 5, "T1": 5, "F4": 3, "F7": 5}
-REQUIRED_SEEDS |= {figure_id(f, PAPER_REGIME): REQUIRED_SEEDS[f] for f in ("F1", "F3", "F5", "T1")}
+REQUIRED_SEEDS |= {figure_id(f, PAPER_REGIME): REQUIRED_SEEDS[f] for f in ("F1", "F3", "F5", "T1", "F7")}
 """The issue's minimum seeds at the paper's budget; fewer is reported as such."""
 
 

@@ -76,16 +76,18 @@ def campaign_command(
     return f"python -m experiments {flags} --seeds {seeds} --f4-seeds {f4_seeds} -j 2{only_flag}"
 
 
-PAPER_REGIME_ITEMS = tuple(figure_id(f, PAPER_REGIME) for f in REGIME_FIGURES)
-"""The report's items in the paper regime: F1_paper, F2_paper, F3_paper, F5_paper and T1_paper."""
+PAPER_REGIME_ITEMS = (*(figure_id(f, PAPER_REGIME) for f in REGIME_FIGURES), figure_id("F7", PAPER_REGIME))
+"""The report's items in the paper regime: F1_paper, F2_paper, F3_paper, F5_paper, T1_paper and SDQN+'s
+F7_paper."""
 
 
-def paper_regime_command(budget: Mapping[str, Any] | None, seeds: int) -> str:
-    """The campaign that runs (or completes) every run of the paper regime, and nothing else."""
+def paper_regime_command(
+    budget: Mapping[str, Any] | None, seeds: int, items: Sequence[str] = PAPER_REGIME_ITEMS
+) -> str:
+    """The campaign that runs (or completes) every run of the paper regime (or of ``items``), and nothing
+    else."""
     flags = campaign_command(budget, seeds, 0).split(" --seeds")[0].removeprefix("python -m experiments ")
-    return (
-        f"python -m experiments.campaign {flags} --only {','.join(PAPER_REGIME_ITEMS)} --seeds {seeds} -j 2"
-    )
+    return f"python -m experiments.campaign {flags} --only {','.join(items)} --seeds {seeds} -j 2"
 
 
 def docs_command(budget: Mapping[str, Any] | None, seeds: int, f4_seeds: int) -> str:
@@ -705,6 +707,8 @@ GOAL_SHARE = 0.8
 def _goal_sentence(plus: Mapping[str, Any], budgets: Sequence[Mapping[str, Any]], seeds: int) -> str:
     """Whether SDQN+ reaches its goal at the paper's budget, else at the shortest longer budget that does
     (with the full number of seeds)."""
+    if not np.isfinite(plus["share_of_greedy"]):
+        return "Whether it reaches the goal is not known yet (no finished run of SDQN+ and greedy)."
     if plus["share_of_greedy"] >= GOAL_SHARE:
         return "The goal is reached within the paper's budget."
     missed = (
@@ -723,6 +727,28 @@ def _goal_sentence(plus: Mapping[str, Any], budgets: Sequence[Mapping[str, Any]]
     return (
         f"{missed}; **it is reached with {best['episodes']} training episodes**: {_fmt_final(best)} Mb, "
         f"{_fmt_share(best)} of greedy ({best['n_seeds']} seeds; below)."
+    )
+
+
+PAPER_REGIME_GOAL_SHARE = 0.9
+"""SDQN+'s goal in the paper regime (MODEL.md §14): this share of greedy's throughput, same scenarios."""
+
+
+def _paper_regime_goal(infos: Mapping[str, FigureInfo], budget: Mapping[str, Any] | None, seeds: int) -> str:
+    """SDQN+ in the paper regime against its goal there, or the command that runs it."""
+    row = _scheme(infos, SDQN_PLUS, PAPER_REGIME)
+    goal = f"In the paper regime (MODEL.md §13) the goal is ≥ {100 * PAPER_REGIME_GOAL_SHARE:.0f} % of greedy"
+    if row is None:
+        command = paper_regime_command(budget, seeds, (figure_id("F7", PAPER_REGIME),))
+        return (
+            f"{goal}: **not run yet** (`{command}`; the whole regime's command, in the first paragraph, "
+            "includes it)."
+        )
+    reached = row["share_of_greedy"] >= PAPER_REGIME_GOAL_SHARE and row["n_seeds"] >= seeds
+    return (
+        f"{goal} on the same scenarios: SDQN+ reaches {_ci_text(row, 'share_of_greedy', share=True)} "
+        f'({row["n_seeds"]} seeds; "The regimes side by side"), '
+        + ("so the goal is reached there." if reached else "**so the goal is not reached there**.")
     )
 
 
@@ -770,7 +796,9 @@ def _sdqn_plus_section(
         "(seeds 20000–20019), never on the evaluation episodes below. "
         f"SDQN+ (`make train ALGO=sdqn_plus`): {_fmt_final(plus)} Mb, {_fmt_share(plus)} of greedy "
         f"({plus['n_seeds']} seed(s)); the paper's SDQN: {_fmt_final(paper)} Mb, {_fmt_share(paper)}. "
-        + _goal_sentence(plus, info.extra.get("budgets", []), seeds),
+        + _goal_sentence(plus, info.extra.get("budgets", []), seeds)
+        + " "
+        + _paper_regime_goal(infos, budget, seeds),
         "",
         *_budgets_lines(info.extra.get("budgets", [])),
         "The ladder of SDQN+ v1 (`zoo_configs/sdqn_plus_v1.yml`, MODEL.md §14.2; each rung adds one "

@@ -104,7 +104,7 @@ def test_paper_regime_runs_train_and_evaluate_on_their_seeds_scenario(smoke: dic
     from sb3_sdqn.cli_checks import read_run_yaml
 
     paper = [r for r in campaign.select_runs(None, SMOKE, 2, 2) if r.spec.regime == registry.PAPER_REGIME]
-    assert {r.spec.kind for r in paper} == {"train", "scripted"} and len(paper) == 30
+    assert {r.spec.kind for r in paper} == {"train", "scripted"} and len(paper) == 32  # 2 of SDQN+
     for run in paper:
         spec = json.loads((run.folder(smoke["results"]) / results.SPEC).read_text())
         scenario = {"scenario_seed": 1000 + run.seed}
@@ -153,7 +153,7 @@ def test_report_without_the_paper_regime_says_not_run_yet(smoke: dict, tmp_path:
     infos = make_figures(copy, docs)
     text = write_report(copy, docs, infos, seeds=2, f4_seeds=2).read_text()
     first = text.split("\n\n")[2]
-    assert "Paper regime: **not run yet** (0 of 30 runs finished), so no verdict is given" in first
+    assert "Paper regime: **not run yet** (0 of 32 runs finished), so no verdict is given" in first
     assert "`python -m experiments.campaign --budget smoke --only F1_paper,F2_paper" in first
     assert "Generalization regime: **holds**" in first or "Generalization regime: **inconclusive**" in first
     paper = pd.read_csv(docs / "figures" / "T1_paper.csv")

@@ -29,7 +29,7 @@ from experiments.registry import (
 from experiments.results import Run
 
 ROOT = Path(__file__).resolve().parents[1]
-PAPER_ITEMS = [figure_id(f, PAPER_REGIME) for f in REGIME_FIGURES]
+PAPER_ITEMS = [*(figure_id(f, PAPER_REGIME) for f in REGIME_FIGURES), figure_id("F7", PAPER_REGIME)]
 PAPER_KEYS = sorted({k for item in PAPER_ITEMS for k in FIGURE_RUNS[item]})
 
 
@@ -51,6 +51,23 @@ def test_every_run_of_a_figure_has_a_paper_regime_twin(figure: str) -> None:
             a.label,
         )
         assert registry.base_key(twin) == key and registry.regime_of(twin) == PAPER_REGIME
+
+
+def test_sdqn_plus_has_a_paper_regime_twin_beside_greedy() -> None:
+    """F7_paper: SDQN+ (its 90 % goal is judged there) and greedy on the same scenarios, nothing else."""
+    assert FIGURE_RUNS[figure_id("F7", PAPER_REGIME)] == (
+        f"{registry.SDQN_PLUS}@paper",
+        f"{registry.GREEDY}@paper",
+    )
+    a, b = SPECS[registry.SDQN_PLUS], SPECS[f"{registry.SDQN_PLUS}@paper"]
+    assert (b.algo, b.kind, b.params, b.env_kwargs, b.regime) == (
+        a.algo,
+        a.kind,
+        a.params,
+        a.env_kwargs,
+        PAPER_REGIME,
+    )
+    assert SPECS[f"{registry.SDQN_PLUS}@paper"].seed_env_kwargs(3) == {"scenario_seed": 1003}
 
 
 def test_each_training_seed_has_its_own_scenario_shared_by_every_variant() -> None:
@@ -138,7 +155,7 @@ def test_evaluation_envs_of_a_paper_regime_run_share_its_scenario() -> None:
 def test_the_paper_regime_campaign_selects_exactly_its_runs() -> None:
     runs = campaign.select_runs(PAPER_ITEMS, PAPER, 5, 3)
     assert {r.spec.regime for r in runs} == {PAPER_REGIME}
-    assert len(runs) == 15 * 5 and sum(r.spec.kind == "train" for r in runs) == 12 * 5
+    assert len(runs) == 16 * 5 and sum(r.spec.kind == "train" for r in runs) == 13 * 5  # + SDQN+ (F7_paper)
     every = campaign.select_runs(None, PAPER, 5, 3)  # the full campaign has both regimes
     assert sum(r.spec.regime == PAPER_REGIME for r in every) == len(runs)
 
@@ -170,11 +187,16 @@ def test_report_without_any_run_says_not_run_yet(tmp_path: Path) -> None:
     text = write_report(results, docs, infos).read_text()
     first = text.split("\n\n")[2]
     assert first.startswith("**Which claims hold in which regime")
-    assert "Paper regime: **not run yet** (0 of 75 runs finished)" in first
+    assert "Paper regime: **not run yet** (0 of 80 runs finished)" in first  # F7_paper: SDQN+'s 5
     command = (
-        "python -m experiments.campaign --budget paper --only F1_paper,F2_paper,F3_paper,F5_paper,T1_paper"
+        "python -m experiments.campaign --budget paper --only "
+        "F1_paper,F2_paper,F3_paper,F5_paper,T1_paper,F7_paper"
     )
     assert f"`{command} --seeds 5 -j 2`" in first
+    sdqn_plus = text.split("## What makes SDQN learn")[1].split("\n\n")[1]
+    assert "not known yet" in sdqn_plus and "nan" not in sdqn_plus
+    f7_paper = "python -m experiments.campaign --budget paper --only F7_paper --seeds 5 -j 2"
+    assert f"the goal is ≥ 90 % of greedy: **not run yet** (`{f7_paper}`" in sdqn_plus
     for name in ("T1", "T1_paper"):
         table = (docs / "figures" / f"{name}.csv").read_text()
         assert "holds" not in table and "inconclusive" not in table and table.count("not run yet") >= 12
