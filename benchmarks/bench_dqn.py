@@ -5,6 +5,9 @@ one gradient step per env step, target update every 2000 steps) with ``learning_
 the timed steps all train. SB3's DQN ignores the masks but reads ``"obs"`` through the same
 ``ObsKeysExtractor``, so the networks are identical; the raw loop is what a hand-written masked DQN
 costs: masked ε-greedy selection, a numpy ring buffer, the masked Bellman target, one Adam step.
+All three use Adam's fused kernel (MaskedDQNPolicy's default), so the ratios measure the libraries'
+own overhead; a fourth row, MaskedSharedDQN with PyTorch's default Adam, shows what the fused
+kernel saves (not a goal).
 
 Ratios come from ONE run: the learners take turns in rounds (A B C A B C ...) and each one's time is
 summed over its rounds, so a change in machine load hits all three alike.
@@ -59,6 +62,7 @@ PAPER = {  # MODEL.md §10, except learning_starts (small so the timed part trai
     "gamma": 0.99,
 }
 GOALS = {"SB3 DQN (masks ignored)": 0.9, "raw torch loop": 0.8}
+UNFUSED = "MaskedSharedDQN, unfused Adam"  # PyTorch's default Adam: what the fused default saves
 VEC_ENVS = (1, 4, 8)
 VEC_GOAL = 2.0
 
@@ -79,7 +83,7 @@ class RawMaskedDQN:
         self.q_net = nn.Sequential(nn.Linear(n_obs, 70), nn.ReLU(), nn.Linear(70, self.n_actions))
         self.target = nn.Sequential(nn.Linear(n_obs, 70), nn.ReLU(), nn.Linear(70, self.n_actions))
         self.target.load_state_dict(self.q_net.state_dict())
-        self.optimizer = th.optim.Adam(self.q_net.parameters(), lr=PAPER["learning_rate"])
+        self.optimizer = th.optim.Adam(self.q_net.parameters(), lr=PAPER["learning_rate"], fused=True)
         size = PAPER["buffer_size"]
         self.obs_buf = np.zeros((size, n_obs), np.float32)
         self.next_obs_buf = np.zeros((size, n_obs), np.float32)
@@ -141,10 +145,13 @@ class RawMaskedDQN:
 def make_learners(total_steps: int) -> dict[str, Any]:
     policy_kwargs = {"net_arch": [70], "features_extractor_class": ObsKeysExtractor}
     common = {**PAPER, "policy_kwargs": policy_kwargs, "seed": 0, "device": "cpu", "verbose": 0}
+    unfused = {**common, "policy_kwargs": {**policy_kwargs, "optimizer_kwargs": {"fused": False}}}
+    fused = {**common, "policy_kwargs": {**policy_kwargs, "optimizer_kwargs": {"fused": True}}}
     return {
         "MaskedSharedDQN": MaskedSharedDQN("MaskedDQNPolicy", gym.make(ENV_ID), loss="mse", **common),
-        "SB3 DQN (masks ignored)": DQN("MultiInputPolicy", gym.make(ENV_ID), **common),
+        "SB3 DQN (masks ignored)": DQN("MultiInputPolicy", gym.make(ENV_ID), **fused),
         "raw torch loop": RawMaskedDQN(gym.make(ENV_ID), total_steps),
+        UNFUSED: MaskedSharedDQN("MaskedDQNPolicy", gym.make(ENV_ID), loss="mse", **unfused),
     }
 
 
@@ -243,7 +250,7 @@ def main() -> None:
     print(f"UAVNoma-v0, batch 128, one gradient step per env step, {timed} timed steps per learner")
     rate = {name: timed / s for name, s in seconds.items()}
     for name, steps_per_s in rate.items():
-        print(f"  {name:26s} {steps_per_s:7.0f} steps/s  ({1e3 / steps_per_s:5.2f} ms/step)")
+        print(f"  {name:30s} {steps_per_s:7.0f} steps/s  ({1e3 / steps_per_s:5.2f} ms/step)")
     hours = PAPER_TURNS / rate["MaskedSharedDQN"] / 3600
     print(f"projected paper run (300 episodes × 540 turns = {PAPER_TURNS} steps, no eval): {hours:.2f} h "
           f"({hours * 60:.0f} min) with MaskedSharedDQN")  # fmt: skip
@@ -253,6 +260,8 @@ def main() -> None:
         verdict = "OK" if ratio >= goal else "MISSED"
         missed |= verdict == "MISSED"
         print(f"ratio MaskedSharedDQN ÷ {name:24s} = {ratio:5.2f}   (goal ≥ {goal})  {verdict}")
+    print(f"fused Adam (the policy's default): {rate['MaskedSharedDQN'] / rate[UNFUSED]:.2f} × the steps/s "
+          "of PyTorch's default Adam")  # fmt: skip
     if args.vec_steps:
         vec_throughput(args.vec_steps, args.rounds)
     if missed or args.profile:

@@ -171,6 +171,24 @@ class MaskedQNetwork(QNetwork):
         return masked_argmax(self(observation), observation_mask(observation, action_masks))
 
 
+def default_optimizer_kwargs(
+    optimizer_class: type[th.optim.Optimizer], optimizer_kwargs: dict[str, Any] | None
+) -> dict[str, Any] | None:
+    """``optimizer_kwargs``, with Adam's fused implementation unless the caller chose one.
+
+    Why: PyTorch's default Adam on CPU loops over the parameter tensors in Python (about ten ops
+    each); the fused kernel does the same update in one call, the same arithmetic, about 4× faster
+    for these small networks, where the optimizer step is a third of a trained env step
+    (``make bench``). ``fused``, ``foreach`` or a non-Adam optimizer given by the caller are kept.
+    """
+    if optimizer_class is not th.optim.Adam:
+        return optimizer_kwargs
+    given = dict(optimizer_kwargs or {})
+    if "fused" in given or "foreach" in given:
+        return given
+    return {**given, "fused": True}
+
+
 class MaskedDQNPolicy(DQNPolicy):
     """DQN policy (online + target ``MaskedQNetwork``) for Dict observations with an action mask.
 
@@ -213,6 +231,7 @@ class MaskedDQNPolicy(DQNPolicy):
         if set_key is not None:  # why here: a YAML names a key, not a class
             features_extractor_class = SetObsExtractor
             features_extractor_kwargs = {**self.set_kwargs, **(features_extractor_kwargs or {})}
+        optimizer_kwargs = default_optimizer_kwargs(optimizer_class, optimizer_kwargs)
         super().__init__(
             observation_space,
             action_space,

@@ -428,3 +428,27 @@ def test_q_network_preprocesses_only_the_keys_its_extractor_reads():
     # a mask that SB3's preprocessing would reject (not a tensor): never touched, the features are "obs"
     features = q_net.extract_features({"obs": obs, "action_mask": "unused"}, q_net.features_extractor)
     assert th.equal(features, obs)
+
+
+def test_adam_is_fused_unless_the_caller_chose(tmp_path: Path) -> None:
+    """The policy's default Adam is the fused kernel; a caller's fused/foreach or optimizer is kept,
+    and a saved model loads with the same optimizer settings."""
+
+    def optimizer(**policy_kwargs: object) -> th.optim.Optimizer:
+        model = MaskedSharedDQN("MaskedDQNPolicy", ToyMaskedEnv(), policy_kwargs=policy_kwargs, seed=0)
+        return model.policy.optimizer
+
+    assert optimizer().defaults["fused"] is True
+    assert optimizer(optimizer_kwargs={"fused": False}).defaults["fused"] is False
+    assert optimizer(optimizer_kwargs={"foreach": True}).defaults["fused"] in (None, False)
+    assert optimizer(optimizer_kwargs={"eps": 1e-5}).defaults["eps"] == 1e-5
+    sgd = optimizer(optimizer_class=th.optim.SGD)
+    assert isinstance(sgd, th.optim.SGD) and not sgd.defaults.get("fused")  # another optimizer: as given
+    model = MaskedSharedDQN("MaskedDQNPolicy", ToyMaskedEnv(), seed=0, learning_starts=8, batch_size=4)
+    model.learn(16)
+    model.save(tmp_path / "m.zip")
+    for safe in (False, True):
+        loaded = MaskedSharedDQN.load(tmp_path / "m.zip", env=ToyMaskedEnv(), safe=safe)
+        assert loaded.policy.optimizer.defaults["fused"] is True
+        states = (m.policy.optimizer.state_dict()["state"] for m in (loaded, model))
+        assert next(states).keys() == next(states).keys()  # Adam's moments came back
