@@ -61,6 +61,7 @@ from experiments.registry import (
     F7_ABLATIONS,
     F7_LEARNED,
     F7_REFERENCES,
+    FINAL_FRACTION,
     GENERALIZATION,
     GREEDY,
     LADDER,
@@ -530,21 +531,37 @@ def figure_f7(results: Results, out: Path) -> FigureInfo:
 
 def _budgets_figure(results: Results, out: Path) -> pd.DataFrame:
     """SDQN+ trained for longer (:meth:`Results.other_budgets`): ``F7_budgets.{png,csv}`` (its curves
-    against greedy's band) and ``F7_budgets_table.csv`` (final throughput and share of greedy per budget)."""
+    against greedy's band, by episode and by share of the budget) and ``F7_budgets_table.csv`` (final
+    throughput and share of greedy per budget).
+
+    Why the second panel: ε decays over the same share of every budget (``exploration_fraction``, 5/6 in
+    sdqn_plus.yml), so curves that overlay there follow the exploration schedule, not the number of updates.
+    """
     table = budget_table(results)
-    fig, ax = _figure()
+    fig, (by_episode, by_share) = _figure(ncols=2, width=12.0)
     found = {r.budget()["name"]: r for r in (results, *results.other_budgets().values()) if r.budget()}
     frames = []
     for name, episodes in zip(table["budget"], table["episodes"], strict=True):
         runs = found[name].get(SDQN_PLUS)
         curve = curve_stats(runs)
-        _plot_band(ax, curve["episode"], curve, f"SDQN+, {episodes} episodes ({len(runs)} seeds)")
+        label = f"SDQN+, {episodes} episodes ({len(runs)} seeds)"
+        _plot_band(by_episode, curve["episode"], curve, label)
+        _plot_band(by_share, curve["episode"] / episodes, curve, label)
         frames.append(
             curve.assign(variant=SDQN_PLUS, label=SPECS[SDQN_PLUS].label, budget=name, interval_over="seeds")
         )
     x_max = float(table["episodes"].max()) if len(table) else 1.0
-    frames += _reference_lines(ax, results, F7_REFERENCES, x_max, {})
-    _finish_axes(ax, "training episode", CURVE_Y, "F7: SDQN+ by training budget", not len(table))
+    frames += _reference_lines(by_episode, results, F7_REFERENCES, x_max, {})
+    _reference_lines(by_share, results, F7_REFERENCES, 1.0, {})
+    by_share.axvline(FINAL_FRACTION, color="0.5", lw=0.8, ls=":")
+    by_share.text(
+        FINAL_FRACTION, 0.02, " final window", transform=by_share.get_xaxis_transform(), fontsize=7.5
+    )
+    _finish_axes(by_episode, "training episode", CURVE_Y, "F7: SDQN+ by training budget", not len(table))
+    _finish_axes(
+        by_share, "share of the training budget", CURVE_Y,
+        "the same curves by share of the budget", not len(table),
+    )  # fmt: skip
     _save(fig, out / "F7_budgets.png", f"{INTERVAL_FOOTER}; references: horizontal lines")
     _write_csv(pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(), out / "F7_budgets.csv")
     _write_csv(table, out / "F7_budgets_table.csv")

@@ -771,6 +771,11 @@ def _budgets_lines(budgets: Sequence[Mapping[str, Any]]) -> list[str]:
         "",
         "![F7: SDQN+ by training budget](figures/F7_budgets.png)",
         "",
+        "Right panel: the same curves against the share of each budget. ε decays over the same share of "
+        "every budget (`exploration_fraction`), while the learning rate, buffer, target updates and "
+        "`learning_starts` do not scale with it; curves that overlay there are paced by the exploration "
+        "schedule, not by the number of gradient steps.",
+        "",
     ]
 
 
