@@ -537,9 +537,10 @@ def _budgets_figure(results: Results, out: Path) -> pd.DataFrame:
     Why the second panel: ε decays over the same share of every budget (``exploration_fraction``, 5/6 in
     sdqn_plus.yml), so curves that overlay there follow the exploration schedule, not the number of updates.
     """
-    table = budget_table(results)
+    others = results.other_budgets()
+    table = budget_table(results, others)
     fig, (by_episode, by_share) = _figure(ncols=2, width=12.0)
-    found = {r.budget()["name"]: r for r in (results, *results.other_budgets().values()) if r.budget()}
+    found = {**others, **({results.budget()["name"]: results} if results.budget() else {})}
     frames = []
     for name, episodes in zip(table["budget"], table["episodes"], strict=True):
         runs = found[name].get(SDQN_PLUS)

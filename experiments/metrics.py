@@ -373,20 +373,18 @@ def _eval_episodes(budget: Mapping[str, Any]) -> tuple[str, int]:
     return budget.get("eval_set", "evaluation"), budget["n_eval_episodes"]
 
 
-def budget_table(results: Results) -> pd.DataFrame:
-    """SDQN+ at this folder's budget and at each other budget kept inside it (:meth:`Results.other_budgets`),
-    against this folder's greedy: every budget is evaluated on the same episodes (others are left out)."""
+def budget_table(results: Results, others: Mapping[str, Results] | None = None) -> pd.DataFrame:
+    """SDQN+ at this folder's budget and at each other budget kept inside it (``others``, by default
+    :meth:`Results.other_budgets`), against this folder's greedy: only budgets evaluated on the same
+    episodes."""
     greedy, own = results.get(GREEDY), results.budget()
+    others = results.other_budgets() if others is None else others
     rows = []
-    for found in (results, *results.other_budgets().values()):
+    for found in (results, *others.values()) if own is not None else ():
         budget, runs = found.budget(), found.get(SDQN_PLUS)
-        if not runs or budget is None or own is None:
-            continue
-        if _eval_episodes(budget) != _eval_episodes(own):
-            continue
-        rows.append(
-            {"budget": budget["name"], "episodes": budget["episodes"], **share_row(SDQN_PLUS, runs, greedy)}
-        )
+        if runs and _eval_episodes(budget) == _eval_episodes(own):
+            row = {"budget": budget["name"], "episodes": budget["episodes"]}
+            rows.append({**row, **share_row(SDQN_PLUS, runs, greedy)})
     columns = ["budget", "episodes", *share_row(SDQN_PLUS, [], []).keys()]
     return pd.DataFrame(rows, columns=columns).sort_values("episodes", ignore_index=True)
 

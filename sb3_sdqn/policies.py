@@ -177,9 +177,9 @@ def default_optimizer_kwargs(
     """``optimizer_kwargs``, with Adam's fused implementation unless the caller chose one.
 
     Why: PyTorch's default Adam on CPU loops over the parameter tensors in Python (about ten ops
-    each); the fused kernel does the same update in one call, the same arithmetic, about 4× faster
-    for these small networks, where the optimizer step is a third of a trained env step
-    (``make bench``). ``fused``, ``foreach`` or a non-Adam optimizer given by the caller are kept.
+    each); the fused kernel does the same update in one call, which made the paper configuration's
+    training 1.10× faster in ``make bench``. ``fused``, ``foreach`` or a non-Adam optimizer given by the
+    caller are kept.
     """
     if optimizer_class is not th.optim.Adam:
         return optimizer_kwargs
