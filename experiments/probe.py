@@ -20,6 +20,7 @@ from typing import Any
 
 import gymnasium as gym
 import torch
+from rl_zoo3.exp_manager import ExperimentManager
 from stable_baselines3.common.callbacks import BaseCallback
 
 import envs  # noqa: F401  (registers UAVNoma-v0)
@@ -45,7 +46,8 @@ def probe_config(overrides: dict[str, Any]) -> tuple[dict[str, Any], dict[str, A
         hp.pop(key)
     env_kwargs = {**hp.pop("env_kwargs"), **overrides.pop("env", {})}
     hp["policy_kwargs"] = {**hp["policy_kwargs"], **overrides.pop("policy_kwargs", {})}
-    return {**hp, **overrides}, env_kwargs
+    # rl-zoo3's own reading of schedules ("lin_5e-4"), so a probe trains what the campaign would
+    return ExperimentManager._preprocess_schedules({**hp, **overrides}), env_kwargs
 
 
 class _Validate(BaseCallback):

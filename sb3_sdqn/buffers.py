@@ -88,6 +88,7 @@ class _Pending:
     reward: float  # Σ_{j<m} γ^j r_{k+j} so far
     discount: float  # γ^m, m = turns covered so far
     potential: float = 0.0  # Φ_i(s_k) with potential_key, else 0
+    own_turns: int = 1  # the agent's own turns covered so far (its first included)
 
 
 class PerAgentReplayBuffer(DictReplayBuffer):
@@ -139,6 +140,11 @@ class PerAgentReplayBuffer(DictReplayBuffer):
     :param reward_key: an ``info`` key holding the turn's reward split by agent, shape (n_agents,); each
         agent's own-turn sum then collects its own part only (a local reward: the other agents' users
         leave its target), instead of the env's team reward. ``None``: the env's reward.
+    :param n_steps: own turns per transition (n-step returns on each agent's own turns, as in Rainbow):
+        agent i's turn k is completed at its n-th next turn k + m, R summing the m turns' rewards and
+        the discount γ^m; its n − 1 own turns in between contribute their rewards, not their values.
+        Each agent keeps up to n pending transitions per env (one started at each of its last n
+        turns). An episode end completes them early, each with the turns it covers. 1: the default.
     Other arguments: as ``DictReplayBuffer``. With ``VecNormalize`` reward scaling, the (linear)
     scale and the clip apply to the sum R at sampling time.
     """
@@ -157,7 +163,10 @@ class PerAgentReplayBuffer(DictReplayBuffer):
         shared: bool = False,
         potential_key: str | None = None,
         reward_key: str | None = None,
+        n_steps: int = 1,
     ) -> None:
+        if isinstance(n_steps, bool) or not isinstance(n_steps, int) or n_steps < 1:
+            raise ValueError(f"n_steps={n_steps!r}: own turns per transition, an integer >= 1")
         if optimize_memory_usage:
             raise ValueError("optimize_memory_usage=True: DictReplayBuffer does not support it; use False")
         if not 0.0 <= gamma <= 1.0:
@@ -176,7 +185,9 @@ class PerAgentReplayBuffer(DictReplayBuffer):
         self.potential_key = potential_key
         self.reward_key = reward_key
         self.n_agents = n_agents
-        self._pending: list[dict[int, _Pending]] = [{} for _ in range(n_envs)]  # per env, by agent
+        self.n_steps = n_steps
+        # per env, by agent: its pending transitions, oldest first (at most n_steps)
+        self._pending: list[dict[int, list[_Pending]]] = [{} for _ in range(n_envs)]
         self.recent_agents: list[int] = []  # agents that acted since the last training round
         self.last_sampled_agent: int | None = None
         self._n_sampled = 0  # batches drawn in the current training round
@@ -222,14 +233,17 @@ class PerAgentReplayBuffer(DictReplayBuffer):
             potential = self._potential(infos[env])  # Φ_agent(s_k)
             rewards = self._rewards(infos[env], float(reward[env]))  # this turn's reward per agent
             pending = self._pending[env]
-            own = pending.pop(agent, None)
-            if own is not None:  # agent's previous turn: its next view is this one
-                own.reward += own.discount * potential - own.potential
-                self._complete(agent, own, view, done=False)
-            for other_agent, other in pending.items():  # the other agents collect this turn's reward
-                other.reward += other.discount * rewards[other_agent]
-                other.discount *= self.gamma
-            pending[agent] = _Pending(view, np.array(action[row]), rewards[agent], self.gamma, potential)
+            own = pending.setdefault(agent, [])
+            if own and own[0].own_turns == self.n_steps:  # its n-th own turn ago: this view ends it
+                oldest = own.pop(0)
+                oldest.reward += oldest.discount * potential - oldest.potential
+                self._complete(agent, oldest, view, done=False)
+            for other_agent, transitions in pending.items():  # every pending one collects this turn
+                for other in transitions:
+                    other.reward += other.discount * rewards[other_agent]
+                    other.discount *= self.gamma
+                    other.own_turns += other_agent == agent
+            own.append(_Pending(view, np.array(action[row]), rewards[agent], self.gamma, potential))
             if done[env]:
                 self._end_episode(env, {k: np.array(v[row]) for k, v in next_obs.items()}, infos[env])
 
@@ -237,12 +251,13 @@ class PerAgentReplayBuffer(DictReplayBuffer):
         """Complete or drop env ``env``'s pending transitions at its episode end (class docstring)."""
         truncated = self.handle_timeout_termination and bool(info.get("TimeLimit.truncated", False))
         owner = int(np.asarray(terminal_obs[self.agent_key]).reshape(-1)[0])  # whose view it is
-        for agent, pending in self._pending[env].items():
-            if not truncated:
-                pending.reward -= pending.potential  # Φ = 0 at a termination
-                self._complete(agent, pending, terminal_obs, done=True)
-            elif agent == owner and self.potential_key is None:
-                self._complete(agent, pending, terminal_obs, done=False)
+        for agent, transitions in self._pending[env].items():
+            for pending in transitions:
+                if not truncated:
+                    pending.reward -= pending.potential  # Φ = 0 at a termination
+                    self._complete(agent, pending, terminal_obs, done=True)
+                elif agent == owner and self.potential_key is None:
+                    self._complete(agent, pending, terminal_obs, done=False)
         self._pending[env] = {}
 
     def _potential(self, info: dict[str, Any]) -> float:
@@ -279,7 +294,7 @@ class PerAgentReplayBuffer(DictReplayBuffer):
 
     def n_pending(self) -> int:
         """Pending (incomplete, not sampleable) transitions, summed over envs and agents."""
-        return sum(len(pending) for pending in self._pending)
+        return sum(len(transitions) for pending in self._pending for transitions in pending.values())
 
     def sample(self, batch_size: int, env: VecNormalize | None = None) -> DictReplayBufferSamples:  # type: ignore[override]
         """A batch of complete transitions (one agent's unless ``shared``) with ``discounts`` [batch, 1]."""

@@ -81,7 +81,9 @@ class MaskedSharedDQN(DQN):
         thread on a CPU device (~4× faster than torch's default for this tiny network), ``n`` sets
         n, ``-1`` leaves torch's setting. Applied when the model is built or loaded; not saved.
 
-    Not supported with Dict observations (SB3 limits): ``optimize_memory_usage`` and ``n_steps > 1``.
+    Not supported with Dict observations (SB3 limits): ``optimize_memory_usage`` and ``n_steps > 1``;
+    with ``bootstrap="own_turn"``, ``replay_buffer_kwargs={"n_steps": n}`` gives n-step returns over each
+    agent's own turns (:class:`sb3_sdqn.buffers.PerAgentReplayBuffer`).
     A ``VecNormalize`` wrapper must leave the mask alone (``norm_obs_keys=["obs"]``; SB3 refuses
     to normalize a ``MultiBinary`` key anyway).
     """
@@ -126,7 +128,10 @@ class MaskedSharedDQN(DQN):
                 "optimize_memory_usage=True: SB3's DictReplayBuffer does not support it; use False"
             )
         if self.n_steps != 1:
-            raise ValueError(f"n_steps={self.n_steps}: n-step returns need a non-Dict buffer in SB3; use 1")
+            raise ValueError(
+                f"n_steps={self.n_steps}: SB3's n-step buffer takes no Dict observations; use 1, or "
+                "bootstrap='own_turn' with replay_buffer_kwargs={'n_steps': n} (n own turns per transition)"
+            )
         if not isinstance(self.observation_space, spaces.Dict):
             raise ValueError(
                 f"observation_space={self.observation_space}: {type(self).__name__} needs a spaces.Dict "

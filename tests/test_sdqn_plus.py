@@ -311,3 +311,51 @@ def test_reward_key_gives_each_agent_its_own_part_of_every_turns_reward():
     assert rewards == [2.0, 35.0, 5.0, 40.0]
     with pytest.raises(ValueError, match=r"reward_key='parts'.*shape \(2,\)"):
         buffer.add(obs, obs, np.array([0]), np.array([1.0]), np.array([False]), [{"parts": np.ones(3)}])
+
+
+# ---------------------------------------------------------------------- n-step returns on own turns
+def test_n_steps_spans_n_own_turns_and_an_episode_end_completes_the_rest_early():
+    """2 agents alternating, rewards 1..6, γ = ½, n = 2: each transition covers two own turns (4 turns)."""
+    from gymnasium import spaces
+
+    space = spaces.Dict({"obs": spaces.Box(0, 1, (1,), np.float32), "agent": spaces.Discrete(2)})
+    buffer = PerAgentReplayBuffer(16, space, spaces.Discrete(2), "cpu", gamma=0.5, shared=True, n_steps=2)
+    for k in range(6):
+        obs = {"obs": np.full((1, 1), k / 10, np.float32), "agent": np.array([k % 2])}
+        buffer.add(obs, obs, np.array([k]), np.array([k + 1.0]), np.array([k == 5]), [{}])
+        if k == 3:  # each agent has two pending transitions and none is complete yet
+            assert buffer.size() == 0 and buffer.n_pending() == 4
+    samples = buffer.buffers[0]._get_samples(np.arange(6))
+    # turn 0 → 4 (agent 0): 1 + ½·2 + ¼·3 + ⅛·4 = 3.25, γ⁴; turn 1 → 5 (agent 1): 2 + ½·3 + ¼·4 + ⅛·5
+    # at the end, done: agent 0 from turns 2 and 4 (3 + ½·4 + ¼·5 + ⅛·6; 5 + ½·6), agent 1 from 3 and 5
+    assert samples.rewards.flatten().tolist() == [3.25, 5.125, 7.0, 8.0, 8.0, 6.0]
+    assert samples.discounts.flatten().tolist() == [0.0625, 0.0625, 0.0625, 0.25, 0.125, 0.5]
+    assert samples.dones.flatten().tolist() == [0, 0, 1, 1, 1, 1]
+    assert samples.actions.flatten().tolist() == [0, 1, 2, 4, 3, 5]
+    # the next view of a complete transition is its agent's own view n turns later (turn 4, turn 5)
+    assert samples.next_observations["obs"][:2].flatten().tolist() == pytest.approx([0.4, 0.5])
+    with pytest.raises(ValueError, match="n_steps=0"):
+        PerAgentReplayBuffer(16, space, spaces.Discrete(2), "cpu", shared=True, n_steps=0)
+
+
+def test_n_steps_shapes_with_the_potential_of_the_view_n_own_turns_later():
+    """R = Σ γ^j r + γ^m·Φ_i(s_{k+m}) − Φ_i(s_k): the potentials in between telescope away."""
+    buffer = potential_buffer()
+    buffer.n_steps = 2
+    for k, (agent, potential) in enumerate([(0, 10.0), (1, 100.0), (0, 12.0), (1, 90.0), (0, 14.0)]):
+        add_turn(buffer, agent, reward=1.0, potential=potential)
+        assert buffer.size() == (1 if k == 4 else 0)
+    # agent 0, turn 0 → 4: 1 + ½ + ¼ + ⅛ + 1/16·14 − 10 = −7.25
+    assert buffer.buffers[0]._get_samples(np.arange(1)).rewards.item() == -7.25
+
+
+def test_masked_shared_dqn_takes_own_turn_n_steps_from_the_buffer_kwargs():
+    model = own_turn_model(replay_buffer_kwargs={"n_steps": 2}, learning_starts=8)
+    assert model.replay_buffer.n_steps == 2
+    model.learn(40)  # 3 agents, 6-turn truncated episodes: agent 0 acts at turns 0 and 3
+    stored = model.replay_buffer.buffers[0]
+    # agent 0's turn 0 spans its 2 own turns (6 turns, γ⁶); its turn 3 ends early at the truncation, on
+    # its own terminal view (3 turns, γ³); the other agents' last transitions are dropped
+    assert sorted(set(stored.discounts[: stored.size(), 0].tolist())) == [GAMMA**6, GAMMA**3]
+    with pytest.raises(ValueError, match=r"n_steps=3.*replay_buffer_kwargs=\{'n_steps': n\}"):
+        MaskedSharedDQN("MaskedDQNPolicy", model.get_env(), n_steps=3)
