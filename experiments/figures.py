@@ -174,12 +174,19 @@ def _curves(
     return pd.concat(frames, ignore_index=True), counts
 
 
+LEGEND_INSIDE_MAX = 8
+"""Legend entries that fit inside the axes; a longer legend goes below them (it would hide the curves)."""
+
+
 def _finish_axes(ax: Any, xlabel: str, ylabel: str, title: str, empty: bool) -> None:
     if empty:
         _no_data(ax, title)
     ax.set(xlabel=xlabel, ylabel=ylabel, title=title)
     ax.grid(alpha=0.3)
-    if ax.get_legend_handles_labels()[0]:
+    handles = ax.get_legend_handles_labels()[0]
+    if len(handles) > LEGEND_INSIDE_MAX:
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(0.0, -0.12), frameon=False)
+    elif handles:
         ax.legend(fontsize=7.5, loc="best")
 
 
@@ -461,7 +468,9 @@ def _schemes_figure(
 
     :return: seeds per run key, and the budget's text.
     """
-    fig, ax = _figure(width=8.5, height=5.2)
+    n_entries = len(learned) + len(references)
+    below = 0.17 * n_entries if n_entries > LEGEND_INSIDE_MAX else 0.0  # in: room for a legend below
+    fig, ax = _figure(width=8.5, height=5.2 + below)
     data, counts = _curves(ax, results, learned)
     x_max = max([float(data["episode"].max())] if len(data) else [1.0])
     frames = [data, *_reference_lines(ax, results, references, x_max, counts)]

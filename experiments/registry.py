@@ -327,9 +327,14 @@ SDQN_PLUS_NEXT: dict[str, tuple[str, dict[str, Any], dict[str, Any]]] = {
         {"replay_buffer_kwargs": {"potential_key": "agent_potential"}, "action_gap": 0.0},
         {"agent_rewards": False},
     ),
+    "short_exploration": (
+        "ε reaching 0 at half the budget (exploration_fraction 0.5)",
+        {"exploration_fraction": 0.5},
+        {},
+    ),
 }
 """SDQN+ (zoo_configs/sdqn_plus.yml) with one ingredient changed (MODEL.md §14): the SDQN+ of before each
-ingredient that won.
+ingredient that won, and the candidate under test (``short_exploration``, chosen on validation probes).
 
 ``no_action_gap`` is the SDQN+ of before advantage learning (its 5 seeds moved from ``F7/sdqn_plus``: the
 same configuration; advantage learning's 5 seeds, ``F7/sdqn_plus_action_gap``, are now ``F7/sdqn_plus``).
