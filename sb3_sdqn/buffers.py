@@ -88,7 +88,6 @@ class _Pending:
     reward: float  # Σ_{j<m} γ^j r_{k+j} so far
     discount: float  # γ^m, m = turns covered so far
     potential: float = 0.0  # Φ_i(s_k) with potential_key, else 0
-    own_turns: int = 1  # the agent's own turns covered so far (its first included)
 
 
 class PerAgentReplayBuffer(DictReplayBuffer):
@@ -186,7 +185,8 @@ class PerAgentReplayBuffer(DictReplayBuffer):
         self.reward_key = reward_key
         self.n_agents = n_agents
         self.n_steps = n_steps
-        # per env, by agent: its pending transitions, oldest first (at most n_steps)
+        # per env, by agent: the transitions of its last turns, oldest first; the i-th oldest of
+        # n pending covers n − i of its own turns, so a full list's oldest is due at the next one
         self._pending: list[dict[int, list[_Pending]]] = [{} for _ in range(n_envs)]
         self.recent_agents: list[int] = []  # agents that acted since the last training round
         self.last_sampled_agent: int | None = None
@@ -234,7 +234,7 @@ class PerAgentReplayBuffer(DictReplayBuffer):
             rewards = self._rewards(infos[env], float(reward[env]))  # this turn's reward per agent
             pending = self._pending[env]
             own = pending.setdefault(agent, [])
-            if own and own[0].own_turns == self.n_steps:  # its n-th own turn ago: this view ends it
+            if len(own) == self.n_steps:  # the oldest started n own turns ago: this view ends it
                 oldest = own.pop(0)
                 oldest.reward += oldest.discount * potential - oldest.potential
                 self._complete(agent, oldest, view, done=False)
@@ -242,7 +242,6 @@ class PerAgentReplayBuffer(DictReplayBuffer):
                 for other in transitions:
                     other.reward += other.discount * rewards[other_agent]
                     other.discount *= self.gamma
-                    other.own_turns += other_agent == agent
             own.append(_Pending(view, np.array(action[row]), rewards[agent], self.gamma, potential))
             if done[env]:
                 self._end_episode(env, {k: np.array(v[row]) for k, v in next_obs.items()}, infos[env])
