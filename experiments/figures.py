@@ -70,7 +70,6 @@ from experiments.registry import (
     REGIME_FIGURES,
     REGIME_TEXT,
     SDQN,
-    SDQN_PLUS,
     SDQN_PLUS_V1,
     SPECS,
     budget_text,
@@ -539,27 +538,25 @@ def figure_f7(results: Results, out: Path) -> FigureInfo:
 
 
 def _budgets_figure(results: Results, out: Path) -> pd.DataFrame:
-    """SDQN+ trained for longer (:meth:`Results.other_budgets`): ``F7_budgets.{png,csv}`` (its curves
-    against greedy's band, by episode and by share of the budget) and ``F7_budgets_table.csv`` (final
-    throughput and share of greedy per budget).
+    """SDQN+ configurations trained for longer (:meth:`Results.other_budgets`, rows of :func:`budget_table`):
+    ``F7_budgets.{png,csv}`` (their curves against greedy's band, by episode and by share of the budget) and
+    ``F7_budgets_table.csv`` (final throughput and share of greedy per configuration and budget).
 
-    Why the second panel: ε decays over the same share of every budget (``exploration_fraction``, 5/6 in
-    sdqn_plus.yml), so curves that overlay there follow the exploration schedule, not the number of updates.
+    Why the second panel: ε decays over the same share of every budget (``exploration_fraction``), so
+    curves that overlay there follow the exploration schedule, not the number of updates.
     """
     others = results.other_budgets()
     table = budget_table(results, others)
     fig, (by_episode, by_share) = _figure(ncols=2, width=12.0)
     found = {**others, **({results.budget()["name"]: results} if results.budget() else {})}
     frames = []
-    for name, episodes in zip(table["budget"], table["episodes"], strict=True):
-        runs = found[name].get(SDQN_PLUS)
+    for key, name, episodes in zip(table["variant"], table["budget"], table["episodes"], strict=True):
+        runs = found[name].get(key)
         curve = curve_stats(runs)
-        label = f"SDQN+, {episodes} episodes ({len(runs)} seeds)"
+        label = f"{SPECS[key].label}, {episodes} episodes ({len(runs)} seeds)"
         _plot_band(by_episode, curve["episode"], curve, label)
         _plot_band(by_share, curve["episode"] / episodes, curve, label)
-        frames.append(
-            curve.assign(variant=SDQN_PLUS, label=SPECS[SDQN_PLUS].label, budget=name, interval_over="seeds")
-        )
+        frames.append(curve.assign(variant=key, label=SPECS[key].label, budget=name, interval_over="seeds"))
     x_max = float(table["episodes"].max()) if len(table) else 1.0
     frames += _reference_lines(by_episode, results, F7_REFERENCES, x_max, {})
     _reference_lines(by_share, results, F7_REFERENCES, 1.0, {})

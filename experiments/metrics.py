@@ -35,6 +35,7 @@ from experiments.registry import (
     F5_LEARNED,
     F5_REFERENCES,
     F7_ABLATIONS,
+    F7_LEARNED,
     FINAL_FRACTION,
     GREEDY,
     LADDER_GREEDY,
@@ -374,19 +375,24 @@ def _eval_episodes(budget: Mapping[str, Any]) -> tuple[str, int]:
 
 
 def budget_table(results: Results, others: Mapping[str, Results] | None = None) -> pd.DataFrame:
-    """SDQN+ at this folder's budget and at each other budget kept inside it (``others``, by default
-    :meth:`Results.other_budgets`), against this folder's greedy: only budgets evaluated on the same
-    episodes."""
+    """Each SDQN+ configuration trained at another budget kept inside this folder (``others``, by default
+    :meth:`Results.other_budgets`), at that budget and at this folder's, against this folder's greedy:
+    only budgets evaluated on the same episodes. Rows: SDQN+ itself first, then by variant and episodes.
+    """
     greedy, own = results.get(GREEDY), results.budget()
     others = results.other_budgets() if others is None else others
+    same = [found for found in others.values() if _eval_episodes(found.budget()) == _eval_episodes(own)]
+    longer = {key for found in same for key in found.runs if key in F7_LEARNED and found.get(key)}
+    by_episodes = sorted((results, *same), key=lambda found: found.budget()["episodes"]) if own else []
     rows = []
-    for found in (results, *others.values()) if own is not None else ():
-        budget, runs = found.budget(), found.get(SDQN_PLUS)
-        if runs and _eval_episodes(budget) == _eval_episodes(own):
-            row = {"budget": budget["name"], "episodes": budget["episodes"]}
-            rows.append({**row, **share_row(SDQN_PLUS, runs, greedy)})
+    for key in sorted(longer, key=lambda k: (k != SDQN_PLUS, F7_LEARNED.index(k))):
+        for found in by_episodes:
+            if runs := found.get(key):
+                budget = found.budget()
+                row = {"budget": budget["name"], "episodes": budget["episodes"]}
+                rows.append({**row, **share_row(key, runs, greedy)})
     columns = ["budget", "episodes", *share_row(SDQN_PLUS, [], []).keys()]
-    return pd.DataFrame(rows, columns=columns).sort_values("episodes", ignore_index=True)
+    return pd.DataFrame(rows, columns=columns)
 
 
 def ladder_table(results: Results) -> pd.DataFrame:

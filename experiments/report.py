@@ -54,6 +54,7 @@ from experiments.registry import (
     SPECS,
     budget_text,
     figure_id,
+    split_key,
 )
 from experiments.results import FigureInfo, Results, RunData, read_campaign_log, read_rows
 
@@ -715,13 +716,10 @@ def _goal_sentence(plus: Mapping[str, Any], budgets: Sequence[Mapping[str, Any]]
         f"At the paper's budget **the goal is not reached** (the point estimate is "
         f"{100 * plus['share_of_greedy']:.2f} % of greedy's throughput)"
     )
-    longer = [
-        r
-        for r in budgets
-        if r["budget"] != "paper" and r["n_seeds"] >= seeds and r["share_of_greedy"] >= GOAL_SHARE
-    ]
+    own = [r for r in budgets if r["variant"] == SDQN_PLUS and r["budget"] != "paper"]
+    longer = [r for r in own if r["n_seeds"] >= seeds and r["share_of_greedy"] >= GOAL_SHARE]
     if not longer:
-        tried = any(r["budget"] != "paper" for r in budgets)
+        tried = bool(own)
         return missed + (", nor at a longer budget (below)." if tried else ".")
     best = min(longer, key=lambda r: r["episodes"])
     return (
@@ -753,21 +751,27 @@ def _paper_regime_goal(infos: Mapping[str, FigureInfo], budget: Mapping[str, Any
 
 
 def _budgets_lines(budgets: Sequence[Mapping[str, Any]]) -> list[str]:
-    """SDQN+ at the paper's budget and at the longer ones kept in ``results/<budget>/``, if any."""
+    """SDQN+ configurations at the paper's budget and at the longer ones kept in ``results/<budget>/``."""
     if not any(r["budget"] != "paper" for r in budgets):
         return []
     longer = next(r for r in budgets if r["budget"] != "paper")
+    variant = split_key(longer["variant"])[1]
     return [
-        "The same SDQN+ trained for longer (e.g. `python -m experiments.campaign --episodes "
-        f"{longer['episodes']} --only F7 --variants sdqn_plus --seeds 5 -j 2 --results "
+        "SDQN+ configurations trained for longer (e.g. `python -m experiments.campaign --episodes "
+        f"{longer['episodes']} --only F7 --variants {variant} --seeds 5 -j 2 --results "
         f"results/{longer['budget']}`), evaluated on the same episodes against the same greedy; final = the "
         "mean of the evaluation points after 5/6 of each budget (data "
         "[`figures/F7_budgets_table.csv`](figures/F7_budgets_table.csv), curves "
         "[`figures/F7_budgets.csv`](figures/F7_budgets.csv)):",
         "",
-        "| training episodes | final throughput (Mb) [95 % CI] | seeds | share of greedy [95 % CI] |",
-        "|---|---|---|---|",
-        *(f"| {r['episodes']} | {_fmt_final(r)} | {r['n_seeds']} | {_fmt_share(r)} |" for r in budgets),
+        "| configuration | training episodes | final throughput (Mb) [95 % CI] | seeds "
+        "| share of greedy [95 % CI] |",
+        "|---|---|---|---|---|",
+        *(
+            f"| {r['label']} (`{r['variant']}`) | {r['episodes']} | {_fmt_final(r)} | {r['n_seeds']} | "
+            f"{_fmt_share(r)} |"
+            for r in budgets
+        ),
         "",
         "![F7: SDQN+ by training budget](figures/F7_budgets.png)",
         "",

@@ -576,3 +576,42 @@ def test_longer_budgets_sit_inside_the_results_folder_and_share_its_greedy(tmp_p
     assert table["final_mb"].tolist() == pytest.approx([7.0, 9.0])
     assert table["share_of_greedy"].tolist() == pytest.approx([0.7, 0.9])
     assert table["n_seeds"].tolist() == [2, 2]
+
+
+def test_budget_table_pairs_each_longer_configuration_with_its_own_paper_runs(tmp_path: Path) -> None:
+    """A candidate trained for longer is a row beside its own 300-episode runs, after SDQN+'s rows; a
+    configuration without a longer run is no row."""
+    from experiments.metrics import budget_table
+
+    paper = {"name": "paper", "episodes": 300, "eval_set": "evaluation", "n_eval_episodes": 2}
+    longer = {**paper, "name": "episodes400", "episodes": 400}
+    candidate = registry.sdqn_plus_key("no_action_gap")
+    _done_run(tmp_path, registry.GREEDY, 0, paper, [10.0])
+    _done_run(tmp_path, registry.SDQN_PLUS, 0, paper, [1.0, 4.0, 8.0])  # no longer run: no row
+    _done_run(tmp_path, candidate, 0, paper, [1.0, 4.0, 5.0])
+    _done_run(tmp_path / "episodes400", candidate, 0, longer, [1.0, 4.0, 6.0])
+
+    table = budget_table(Results.load(tmp_path))
+    assert table["variant"].tolist() == [candidate, candidate]
+    assert table["budget"].tolist() == ["paper", "episodes400"]
+    assert table["final_mb"].tolist() == pytest.approx([5.0, 6.0])
+
+
+def test_goal_sentence_counts_only_sdqn_plus_at_a_longer_budget() -> None:
+    """A candidate above the goal at a longer budget is not SDQN+ reaching it; SDQN+ with every seed is."""
+    from experiments.report import _goal_sentence
+
+    def row(variant: str, budget: str, share: float, seeds: int = 5) -> dict:
+        episodes = 300 if budget == "paper" else int(budget.removeprefix("episodes"))
+        return {
+            "variant": variant, "budget": budget, "episodes": episodes, "n_seeds": seeds,
+            "final_mb": 10 * share, "final_ci_low": 9 * share, "final_ci_high": 11 * share,
+            "share_of_greedy": share, "share_ci_low": share - 0.1, "share_ci_high": share + 0.1,
+        }  # fmt: skip
+
+    plus = row(registry.SDQN_PLUS, "paper", 0.7)
+    candidate = row(registry.sdqn_plus_key("no_action_gap"), "episodes400", 0.95)
+    assert _goal_sentence(plus, [plus, candidate], 5).endswith("70.00 % of greedy's throughput).")
+    longer = row(registry.SDQN_PLUS, "episodes400", 0.85)
+    assert "reached with 400 training episodes" in _goal_sentence(plus, [plus, candidate, longer], 5)
+    assert "nor at a longer budget" in _goal_sentence(plus, [plus, {**longer, "n_seeds": 3}], 5)
