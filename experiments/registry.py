@@ -318,28 +318,38 @@ SDQN_PLUS_CANDIDATES: dict[str, tuple[str, dict[str, Any], dict[str, Any]]] = {
 
 The candidate that won (a per-agent potential and a set encoder, 3 seeds ``F7/sdqn_plus_agent_potential_set``,
 moved to ``F7/sdqn_plus``: the same configuration) is zoo_configs/sdqn_plus.yml (:data:`SDQN_PLUS`)."""
+LONG_EXPLORATION = {"exploration_fraction": 0.8333333333333334}
+"""ε reaching 0 after 5/6 of the budget (250 of 300 episodes): SDQN+'s schedule before 2026-12-17's switch."""
 SDQN_PLUS_NEXT: dict[str, tuple[str, dict[str, Any], dict[str, Any]]] = {
     # variant: (what is changed, hyperparameter overrides, env overrides); zoo_configs/sdqn_plus.yml
-    "no_action_gap": ("α = 0 (no advantage learning)", {"action_gap": 0.0}, {}),
+    "long_exploration": (
+        "ε reaching 0 at 5/6 of the budget (exploration_fraction 5/6) instead of half",
+        LONG_EXPLORATION,
+        {},
+    ),
+    "no_action_gap": (
+        "α = 0 (no advantage learning) and ε reaching 0 at 5/6 of the budget",
+        {"action_gap": 0.0, **LONG_EXPLORATION},
+        {},
+    ),
     "global_reward": (
         "the global reward (each UAV's own-turn sum collects every user's rate) instead of the local one, "
-        "and no advantage learning",
-        {"replay_buffer_kwargs": {"potential_key": "agent_potential"}, "action_gap": 0.0},
+        "no advantage learning, and ε reaching 0 at 5/6 of the budget",
+        {"replay_buffer_kwargs": {"potential_key": "agent_potential"}, "action_gap": 0.0, **LONG_EXPLORATION},
         {"agent_rewards": False},
-    ),
-    "short_exploration": (
-        "ε reaching 0 at half the budget (exploration_fraction 0.5)",
-        {"exploration_fraction": 0.5},
-        {},
     ),
 }
 """SDQN+ (zoo_configs/sdqn_plus.yml) with one ingredient changed (MODEL.md §14): the SDQN+ of before each
-ingredient that won, and the candidate under test (``short_exploration``, chosen on validation probes).
+ingredient that won, newest first.
 
+``long_exploration`` is the SDQN+ of before the short exploration schedule (its 5 seeds moved from
+``F7/sdqn_plus``: the same configuration; the short schedule's 5 seeds, the candidate
+``F7/sdqn_plus_short_exploration`` chosen on validation probes, are now ``F7/sdqn_plus``).
 ``no_action_gap`` is the SDQN+ of before advantage learning (its 5 seeds moved from ``F7/sdqn_plus``: the
-same configuration; advantage learning's 5 seeds, ``F7/sdqn_plus_action_gap``, are now ``F7/sdqn_plus``).
+same configuration; advantage learning's 5 seeds, ``F7/sdqn_plus_action_gap``, became ``F7/sdqn_plus``).
 ``global_reward`` is the SDQN+ of before the local reward (its 5 seeds moved from ``F7/sdqn_plus`` then:
-the same configuration, which had no advantage learning either)."""
+the same configuration, which had no advantage learning either). Each pins what changed after it, so
+every row stays the configuration its runs were trained with."""
 
 
 def ladder_key(rung: str) -> str:

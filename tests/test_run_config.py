@@ -138,10 +138,11 @@ EXPECTED: dict[str, dict[str, Any]] = {
         "callback": METRICS,
     },
 }
-# SDQN+ = v1 with a set encoder, the per-agent potential instead of the action-mean shaping, a local reward
-# and advantage learning.
+# SDQN+ = v1 with a set encoder, the per-agent potential instead of the action-mean shaping, a local reward,
+# advantage learning and ε reaching 0 at half the budget.
 EXPECTED["sdqn_plus"] = {
     **EXPECTED["sdqn_plus_v1"],
+    "exploration_fraction": 0.5,
     "action_gap": 0.9,
     "policy_kwargs": {**EXPECTED["sdqn_plus_v1"]["policy_kwargs"], "set_key": "users"},
     "replay_buffer_kwargs": {"potential_key": "agent_potential", "reward_key": "agent_rewards"},

@@ -4,7 +4,7 @@
 # episodes and then in the campaign (docs/RESULTS.md "What makes SDQN learn"): a set encoder of the
 # acting UAV's users, a per-agent potential on its own turns instead of the action-mean shaping, a
 # local reward (each UAV's own-turn sum collects its own users' part of every turn's reward) and
-# advantage learning (the gaps between actions' values widened).
+# advantage learning (the gaps between actions' values widened), and ε reaching 0 at half the budget.
 # Every ingredient is an option that is off in sdqn.yml. Every counter counts UAV turns.
 UAVNoma-v0:
   base: sdqn_plus_v1.yml
@@ -15,6 +15,7 @@ UAVNoma-v0:
     branching: true  # one move head shared by all blocks + a gear head per block, added
     dueling: true  # a value per block + centred advantages
     set_key: users  # a Deep Sets encoder of obs["users"], beside the flat "obs" (MODEL.md §7.3)
+  exploration_fraction: 0.5  # ε 0.9 → 0 over the first 150 of the 300 episodes (v1: 250)
   action_gap: 0.9  # advantage learning (Bellemare et al. 2016): the target loses 0.9·(max Q − Q(a_taken))
   replay_buffer_kwargs:
     potential_key: agent_potential  # γ^m·Φ_u(s') − Φ_u(s) on each own-turn transition (MODEL.md §8)

@@ -18,6 +18,9 @@ UAVNoma-v0:
     dueling: true
     set_key: users  # sdqn_plus.yml's set encoder of the own users
   gamma: 0.994  # per turn; 0.994^10 = 0.94 per own turn
+  # The fleet run of docs/RESULTS.md was trained with ε reaching 0 at 5/6 of its budget, sdqn_plus.yml's
+  # schedule until 2026-12-17 (now half): pinned here so the file is what that run trained.
+  exploration_fraction: 0.8333333333333334
   env_kwargs:
     preset: fleet_10_50
     shaping_scale: 166.7  # Φ_u = the own users' mean-channel reward / (1 − γ), as sdqn_plus.yml's 50
