@@ -56,7 +56,7 @@ from experiments.registry import (
     figure_id,
     split_key,
 )
-from experiments.results import FigureInfo, Results, RunData, read_campaign_log, read_rows
+from experiments.results import SPEC, FigureInfo, Results, RunData, read_campaign_log, read_rows, read_spec
 
 
 def _hours(seconds: float) -> str:
@@ -963,9 +963,14 @@ def _commands(
 def _train_command(run: RunData) -> str:
     """A run's training command, logging where the run lies now, relative to the repository if inside it.
 
-    The stored command names the folder of the machine that ran it, which a clone elsewhere lacks.
+    The command of its ``spec.json``, which the registry writes: a run moved to another variant when a
+    config changed gets the command that trains its configuration with today's YAML (the move checked
+    that configuration is unchanged), while ``meta.json`` keeps the command as it was run, which names the
+    YAML of its day. The stored command also names the folder of the machine that ran it, which a clone
+    elsewhere lacks.
     """
-    argv = list(run.meta["train_argv"])
+    spec = run.folder / SPEC
+    argv = list(read_spec(run.folder)["train_argv"] if spec.is_file() else run.meta["train_argv"])
     logs = (run.folder / "logs").resolve()
     argv[argv.index("-f") + 1] = str(logs.relative_to(ROOT) if logs.is_relative_to(ROOT) else logs)
     return train_command(argv)

@@ -449,11 +449,25 @@ def test_report_names_a_runs_log_folder_where_the_run_lies_now(tmp_path: Path) -
     from experiments.report import _train_command
 
     argv = ["--algo", "sdqn", "-f", "/elsewhere/results/F1/sdqn/seed0/logs", "--seed", "0"]
-    moved = RunData(0, {"train_argv": argv}, registry.ROOT / "results" / "F1" / "sdqn" / "seed0")
-    expected = "python -m sb3_sdqn.train --algo sdqn -f results/F1/sdqn/seed0/logs --seed 0"
-    assert _train_command(moved) == expected
+    inside = registry.ROOT / "results" / "F1" / "sdqn_moved_here" / "seed0"  # no spec.json: meta's command
+    expected = "python -m sb3_sdqn.train --algo sdqn -f results/F1/sdqn_moved_here/seed0/logs --seed 0"
+    assert _train_command(RunData(0, {"train_argv": argv}, inside)) == expected
     outside = RunData(0, {"train_argv": argv}, tmp_path / "seed0")
     assert f"-f {tmp_path.resolve() / 'seed0' / 'logs'} " in _train_command(outside)
+
+
+def test_a_moved_runs_command_is_its_spec_json_s_not_the_one_it_was_run_with(tmp_path: Path) -> None:
+    """A run moved when a config changed (``-params exploration_fraction:0.5`` became the YAML's value):
+    the report prints the command that trains its configuration today, from spec.json."""
+    from experiments.report import _train_command
+
+    as_run = ["--algo", "sdqn_plus", "-f", "/old/logs", "--seed", "0", "-params", "exploration_fraction:0.5"]
+    today = ["--algo", "sdqn_plus", "-f", "/new/logs", "--seed", "0"]
+    folder = tmp_path / "seed0"
+    folder.mkdir()
+    results.write_spec(folder, {"train_argv": today})
+    command = _train_command(RunData(0, {"train_argv": as_run}, folder))
+    assert command == f"python -m sb3_sdqn.train --algo sdqn_plus -f {folder.resolve() / 'logs'} --seed 0"
 
 
 def test_a_deterministic_reference_meets_the_seed_requirement_with_one_run(tmp_path: Path) -> None:

@@ -74,7 +74,8 @@ def test_a_preset_key_near_miss_is_suggested_and_a_built_config_takes_no_preset(
         ScenarioConfig.from_mapping(ScenarioConfig(), preset="paper")
 
 
-CHANGED = ("n_timesteps", "policy_kwargs", "gamma", "env_kwargs", "env_wrapper")  # what the fleet file sets
+# What the fleet file sets; exploration_fraction pins the 5/6 its reported run was trained with.
+CHANGED = ("n_timesteps", "policy_kwargs", "gamma", "env_kwargs", "env_wrapper", "exploration_fraction")
 
 
 def test_fleet_zoo_config_trains_sdqn_plus_on_the_10_uav_preset():
@@ -90,6 +91,7 @@ def test_fleet_zoo_config_trains_sdqn_plus_on_the_10_uav_preset():
     assert fleet["env_kwargs"]["shaping_scale"] == pytest.approx(1 / (1 - fleet["gamma"]), rel=1e-3)
     assert fleet["gamma"] ** 10 == pytest.approx(base["gamma"] ** 3, abs=2e-3)  # per own turn, as the base
     assert fleet["n_timesteps"] == 300 * env.episode_length
+    assert (fleet["exploration_fraction"], base["exploration_fraction"]) == (pytest.approx(5 / 6), 0.5)
     assert fleet["env_wrapper"][0]["sb3_sdqn.wrappers.EpisodeInfoReporter"]["animation_every"] == 10
     assert {k: v for k, v in fleet.items() if k not in CHANGED} == {
         k: v for k, v in base.items() if k not in CHANGED
