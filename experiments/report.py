@@ -742,11 +742,14 @@ def _paper_regime_goal(infos: Mapping[str, FigureInfo], budget: Mapping[str, Any
             f"{goal}: **not run yet** (`{command}`; the whole regime's command, in the first paragraph, "
             "includes it)."
         )
-    reached = row["share_of_greedy"] >= PAPER_REGIME_GOAL_SHARE and row["n_seeds"] >= seeds
+    above = row["share_of_greedy"] >= PAPER_REGIME_GOAL_SHARE
+    if row["n_seeds"] < seeds:  # a point estimate from too few seeds is no verdict either way
+        verdict = f"**not established**: {row['n_seeds']} of the {seeds} seeds the goal asks for."
+    else:
+        verdict = "so the goal is reached there." if above else "**so the goal is not reached there**."
     return (
         f"{goal} on the same scenarios: SDQN+ reaches {_ci_text(row, 'share_of_greedy', share=True)} "
-        f'({row["n_seeds"]} seeds; "The regimes side by side"), '
-        + ("so the goal is reached there." if reached else "**so the goal is not reached there**.")
+        f'({row["n_seeds"]} seeds; "The regimes side by side"), ' + verdict
     )
 
 

@@ -629,3 +629,28 @@ def test_goal_sentence_counts_only_sdqn_plus_at_a_longer_budget() -> None:
     longer = row(registry.SDQN_PLUS, "episodes400", 0.85)
     assert "reached with 400 training episodes" in _goal_sentence(plus, [plus, candidate, longer], 5)
     assert "nor at a longer budget" in _goal_sentence(plus, [plus, {**longer, "n_seeds": 3}], 5)
+
+
+@pytest.mark.parametrize(
+    ("share", "n_seeds", "verdict"),
+    [
+        (1.05, 3, "**not established**: 3 of the 5 seeds the goal asks for."),
+        (1.05, 5, "so the goal is reached there."),
+        (0.85, 5, "**so the goal is not reached there**."),
+    ],
+)  # fmt: skip
+def test_the_paper_regime_goal_needs_every_seed_for_a_verdict(
+    share: float, n_seeds: int, verdict: str
+) -> None:
+    """Three seeds above 90 % of greedy are neither a pass nor a fail; five give the verdict."""
+    from experiments.report import _paper_regime_goal
+    from experiments.results import FigureInfo
+
+    row = {
+        "variant": registry.SDQN_PLUS, "regime": registry.PAPER_REGIME, "n_seeds": n_seeds,
+        "share_of_greedy": share, "share_of_greedy_ci_low": share - 0.1,
+        "share_of_greedy_ci_high": share + 0.1,
+    }  # fmt: skip
+    infos = {"regimes": FigureInfo("regimes", "", "", "", "", {}, {"rows": [row]})}
+    text = _paper_regime_goal(infos, None, 5)
+    assert f"SDQN+ reaches {100 * share:.0f} %" in text and text.endswith(verdict)
