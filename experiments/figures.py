@@ -70,6 +70,7 @@ from experiments.registry import (
     REGIME_FIGURES,
     REGIME_TEXT,
     SDQN,
+    SDQN_PLUS,
     SDQN_PLUS_V1,
     SPECS,
     budget_text,
@@ -80,6 +81,7 @@ from experiments.registry import (
     ladder_key,
     regime_keys,
     regime_of,
+    split_key,
 )
 from experiments.results import OUTAGE_CSV, FigureInfo, Results
 
@@ -175,6 +177,8 @@ def _curves(
 
 LEGEND_INSIDE_MAX = 8
 """Legend entries that fit inside the axes; a longer legend goes below them (it would hide the curves)."""
+LEGEND_BELOW_WIDTH = 110
+"""Characters of a legend label below the axes per line (7 pt text in an 8.5 in wide figure)."""
 
 
 def _finish_axes(ax: Any, xlabel: str, ylabel: str, title: str, empty: bool) -> None:
@@ -182,9 +186,12 @@ def _finish_axes(ax: Any, xlabel: str, ylabel: str, title: str, empty: bool) -> 
         _no_data(ax, title)
     ax.set(xlabel=xlabel, ylabel=ylabel, title=title)
     ax.grid(alpha=0.3)
-    handles = ax.get_legend_handles_labels()[0]
-    if len(handles) > LEGEND_INSIDE_MAX:
-        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(0.0, -0.12), frameon=False)
+    handles, labels = ax.get_legend_handles_labels()
+    if len(handles) > LEGEND_INSIDE_MAX:  # below the axes, long labels wrapped to the figure's width
+        import textwrap
+
+        labels = [textwrap.fill(label, LEGEND_BELOW_WIDTH) for label in labels]
+        ax.legend(handles, labels, fontsize=7, loc="upper left", bbox_to_anchor=(0.0, -0.12), frameon=False)
     elif handles:
         ax.legend(fontsize=7.5, loc="best")
 
@@ -554,7 +561,8 @@ def _budgets_figure(results: Results, out: Path) -> pd.DataFrame:
     for key, name, episodes in zip(table["variant"], table["budget"], table["episodes"], strict=True):
         runs = found[name].get(key)
         curve = curve_stats(runs)
-        label = f"{SPECS[key].label}, {episodes} episodes ({len(runs)} seeds)"
+        name = SPECS[key].label if key == SDQN_PLUS else split_key(key)[1]  # full labels crowd the axes
+        label = f"{name}, {episodes} episodes ({len(runs)} seeds)"
         _plot_band(by_episode, curve["episode"], curve, label)
         _plot_band(by_share, curve["episode"] / episodes, curve, label)
         frames.append(curve.assign(variant=key, label=SPECS[key].label, budget=name, interval_over="seeds"))
