@@ -561,8 +561,8 @@ def _budgets_figure(results: Results, out: Path) -> pd.DataFrame:
     for key, name, episodes in zip(table["variant"], table["budget"], table["episodes"], strict=True):
         runs = found[name].get(key)
         curve = curve_stats(runs)
-        name = SPECS[key].label if key == SDQN_PLUS else split_key(key)[1]  # full labels crowd the axes
-        label = f"{name}, {episodes} episodes ({len(runs)} seeds)"
+        short = SPECS[key].label if key == SDQN_PLUS else split_key(key)[1]  # full labels crowd the axes
+        label = f"{short}, {episodes} episodes ({len(runs)} seeds)"
         _plot_band(by_episode, curve["episode"], curve, label)
         _plot_band(by_share, curve["episode"] / episodes, curve, label)
         frames.append(curve.assign(variant=key, label=SPECS[key].label, budget=name, interval_over="seeds"))

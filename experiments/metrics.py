@@ -379,11 +379,14 @@ def budget_table(results: Results, others: Mapping[str, Results] | None = None) 
     :meth:`Results.other_budgets`), at that budget and at this folder's, against this folder's greedy:
     only budgets evaluated on the same episodes. Rows: SDQN+ itself first, then by variant and episodes.
     """
+    columns = ["budget", "episodes", *share_row(SDQN_PLUS, [], []).keys()]
     greedy, own = results.get(GREEDY), results.budget()
+    if own is None:  # no finished run here: nothing to pair the other budgets with
+        return pd.DataFrame([], columns=columns)
     others = results.other_budgets() if others is None else others
     same = [found for found in others.values() if _eval_episodes(found.budget()) == _eval_episodes(own)]
-    longer = {key for found in same for key in found.runs if key in F7_LEARNED and found.get(key)}
-    by_episodes = sorted((results, *same), key=lambda found: found.budget()["episodes"]) if own else []
+    longer = {key for found in same for key in found.runs if key in F7_LEARNED}
+    by_episodes = sorted((results, *same), key=lambda found: found.budget()["episodes"])
     rows = []
     for key in sorted(longer, key=lambda k: (k != SDQN_PLUS, F7_LEARNED.index(k))):
         for found in by_episodes:
@@ -391,7 +394,6 @@ def budget_table(results: Results, others: Mapping[str, Results] | None = None) 
                 budget = found.budget()
                 row = {"budget": budget["name"], "episodes": budget["episodes"]}
                 rows.append({**row, **share_row(key, runs, greedy)})
-    columns = ["budget", "episodes", *share_row(SDQN_PLUS, [], []).keys()]
     return pd.DataFrame(rows, columns=columns)
 
 
