@@ -352,6 +352,55 @@ the same configuration, which had no advantage learning either). Each pins what 
 every row stays the configuration its runs were trained with."""
 
 
+SDQN_PLUS_POLICY = {**SDQN_PLUS_HEAD, "branching": True, "dueling": True, "set_key": "users"}
+"""zoo_configs/sdqn_plus.yml's policy_kwargs: a removal that touches the head spells out the rest."""
+SDQN_PLUS_BUFFER = {"potential_key": "agent_potential", "reward_key": "agent_rewards"}
+"""zoo_configs/sdqn_plus.yml's replay_buffer_kwargs (PerAgentReplayBuffer's per-agent potential, reward)."""
+SDQN_PLUS_REMOVALS: dict[str, tuple[str, dict[str, Any], dict[str, Any]]] = {
+    # variant: (ingredient removed, hyperparameter overrides, env overrides); zoo_configs/sdqn_plus.yml.
+    # Named minus_* (v1's removals are no_*); the table of docs/RESULTS.md, most structural first.
+    "minus_own_turn": (
+        "own-turn bootstrapping (the next UAV's view, as in the paper; the per-agent potential and the "
+        "local reward, which live in the own-turn buffer, go with it)",
+        {"bootstrap": "next_turn", "replay_buffer_kwargs": {}},
+        {},
+    ),
+    "minus_branching": (
+        "action branching (one head over all 217 actions)",
+        {"policy_kwargs": {k: v for k, v in SDQN_PLUS_POLICY.items() if k != "branching"}},
+        {},
+    ),
+    "minus_dueling": (
+        "the dueling head",
+        {"policy_kwargs": {k: v for k, v in SDQN_PLUS_POLICY.items() if k != "dueling"}},
+        {},
+    ),
+    "minus_set_encoder": (
+        "the set encoder of the own users (the flat state keeps their offsets)",
+        {"policy_kwargs": {k: v for k, v in SDQN_PLUS_POLICY.items() if k != "set_key"}},
+        {"observe_user_set": False},
+    ),
+    "minus_potential": (
+        "the per-agent potential (no shaping)",
+        {"replay_buffer_kwargs": {k: v for k, v in SDQN_PLUS_BUFFER.items() if k != "potential_key"}},
+        {},
+    ),
+    "minus_action_gap": ("advantage learning (α = 0)", {"action_gap": 0.0}, {}),
+    "minus_local_reward": (
+        "the local reward (each UAV's own-turn sum collects every user's rate)",
+        {"replay_buffer_kwargs": {k: v for k, v in SDQN_PLUS_BUFFER.items() if k != "reward_key"}},
+        {"agent_rewards": False},
+    ),
+    "minus_user_offsets": (
+        "users' offsets (in the flat state and the set encoder: eq. 22's state, plus cluster size and "
+        "time-to-go)",
+        {"policy_kwargs": {k: v for k, v in SDQN_PLUS_POLICY.items() if k != "set_key"}},
+        {"observe_user_offsets": False, "observe_user_set": False},
+    ),
+}
+"""One ingredient of SDQN+ (zoo_configs/sdqn_plus.yml) removed at a time, everything else as it is."""
+
+
 def ladder_key(rung: str) -> str:
     """The run of one rung of :data:`LADDER`: its own ``L/`` run, or SDQN+ v1 itself (default scenario)."""
     _, params, env_kwargs = LADDER[rung]
@@ -362,10 +411,10 @@ def ladder_key(rung: str) -> str:
 
 def sdqn_plus_key(name: str) -> str:
     """The run of SDQN+ v1 with one of :data:`SDQN_PLUS_CANDIDATES` or :data:`SDQN_PLUS_ABLATIONS`, or of
-    SDQN+ with one of :data:`SDQN_PLUS_NEXT`."""
-    if name not in {**SDQN_PLUS_CANDIDATES, **SDQN_PLUS_ABLATIONS, **SDQN_PLUS_NEXT}:
+    SDQN+ with one of :data:`SDQN_PLUS_REMOVALS` or :data:`SDQN_PLUS_NEXT`."""
+    if name not in {**SDQN_PLUS_CANDIDATES, **SDQN_PLUS_ABLATIONS, **SDQN_PLUS_REMOVALS, **SDQN_PLUS_NEXT}:
         raise ValueError(
-            f"name={name!r} is invalid: expected a key of SDQN_PLUS_CANDIDATES, _ABLATIONS or _NEXT"
+            f"name={name!r} is invalid: expected a key of SDQN_PLUS_CANDIDATES, _ABLATIONS, _REMOVALS, _NEXT"
         )
     return run_key("F7", f"sdqn_plus_{name}")
 
@@ -397,6 +446,18 @@ def _ladder_specs() -> list[RunSpec]:
 
 def _f7_specs() -> list[RunSpec]:
     specs = [RunSpec.at(SDQN_PLUS, "SDQN+", "train", "sdqn_plus")]
+    for name, (removed, params, env_kwargs) in SDQN_PLUS_REMOVALS.items():
+        specs.append(
+            RunSpec.at(
+                sdqn_plus_key(name),
+                f"SDQN+ without {removed}",
+                "train",
+                "sdqn_plus",
+                params=params,
+                env_kwargs=env_kwargs,
+                smoke=False,
+            )
+        )
     for name, (added, params, env_kwargs) in SDQN_PLUS_NEXT.items():
         specs.append(
             RunSpec.at(

@@ -96,3 +96,17 @@ def test_fleet_zoo_config_trains_sdqn_plus_on_the_10_uav_preset():
     assert {k: v for k, v in fleet.items() if k not in CHANGED} == {
         k: v for k, v in base.items() if k not in CHANGED
     }
+
+
+def test_sdqn_plus_removals_spell_out_the_yaml_they_remove_from() -> None:
+    """A removal replaces a whole dict of zoo_configs/sdqn_plus.yml: the registry's copies must match it."""
+    from experiments import registry
+    from sb3_sdqn.zoo import config_path, read_config
+
+    base = read_config(config_path("sdqn_plus"), "UAVNoma-v0")
+    assert base["policy_kwargs"] == registry.SDQN_PLUS_POLICY
+    assert base["replay_buffer_kwargs"] == registry.SDQN_PLUS_BUFFER
+    for name, (_, params, env_kwargs) in registry.SDQN_PLUS_REMOVALS.items():
+        changed = {k for k, v in params.items() if base.get(k) != v}
+        changed |= {k for k, v in env_kwargs.items() if base["env_kwargs"].get(k) != v}
+        assert changed, f"{name} changes nothing"
