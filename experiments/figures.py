@@ -44,6 +44,7 @@ from experiments.metrics import (
     outage_table,
     reference_estimate,
     regime_table,
+    removal_table,
     trace_stats,
 )
 from experiments.registry import (
@@ -61,6 +62,7 @@ from experiments.registry import (
     F7_ABLATIONS,
     F7_LEARNED,
     F7_REFERENCES,
+    F7_REMOVALS,
     FINAL_FRACTION,
     GENERALIZATION,
     GREEDY,
@@ -521,9 +523,15 @@ def figure_f7(results: Results, out: Path) -> FigureInfo:
     counts, budget = _schemes_figure(results, out, "F7", title, F7_LEARNED, F7_REFERENCES)
     ablation = ablation_table(results)
     _write_csv(ablation, out / "F7_ablation.csv")
+    removals = removal_table(results)
+    _write_csv(removals, out / "F7_removals.csv")
     ladder = ladder_table(results)
     _write_csv(ladder, out / "ladder.csv")
-    for key in (*F7_ABLATIONS, *(ladder_key(r) for r in LADDER if ladder_key(r) != SDQN_PLUS_V1)):
+    for key in (
+        *F7_REMOVALS,
+        *F7_ABLATIONS,
+        *(ladder_key(r) for r in LADDER if ladder_key(r) != SDQN_PLUS_V1),
+    ):
         counts[key] = len(results.get(key))
     caption = (
         "**F7.** Evaluation throughput vs training episode of SDQN+ (zoo_configs/sdqn_plus.yml: "
@@ -539,6 +547,7 @@ def figure_f7(results: Results, out: Path) -> FigureInfo:
     )
     extra = {
         "ablation": ablation.to_dict("records"),
+        "removals": removals.to_dict("records"),
         "ladder": ladder.to_dict("records"),
         "budgets": _budgets_figure(results, out).to_dict("records"),
     }

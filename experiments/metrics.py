@@ -36,6 +36,7 @@ from experiments.registry import (
     F5_REFERENCES,
     F7_ABLATIONS,
     F7_LEARNED,
+    F7_REMOVALS,
     FINAL_FRACTION,
     GREEDY,
     LADDER_GREEDY,
@@ -368,6 +369,35 @@ def ablation_table(results: Results) -> pd.DataFrame:
     greedy = results.get(GREEDY)
     keys = (SDQN_PLUS, *F7_ABLATIONS, SDQN)
     return pd.DataFrame([share_row(k, results.get(k), greedy) for k in keys])
+
+
+def removal_table(results: Results) -> pd.DataFrame:
+    """SDQN+ and SDQN+ with one ingredient removed: final throughput, share of greedy, and the change
+    against SDQN+ on the seeds both have (``delta_mb``, mean and CI of the per-seed differences).
+
+    Why paired: a seed fixes the network's initialization and the training episodes, which move the final
+    throughput by about as much as some ingredients do; the difference on the same seed removes that part.
+    """
+    greedy = results.get(GREEDY)
+    full = {run.seed: final_throughput(run) for run in results.get(SDQN_PLUS)}
+    rows = []
+    for key in (SDQN_PLUS, *F7_REMOVALS):
+        runs = results.get(key)
+        own = {run.seed: final_throughput(run) for run in runs}
+        common = sorted(set(own) & set(full)) if key != SDQN_PLUS else []
+        delta = stats.mean_ci([own[s] - full[s] for s in common]) if common else None
+        rows.append(
+            {
+                **share_row(key, runs, greedy),
+                "seed_min_mb": min(own.values(), default=np.nan),
+                "seed_max_mb": max(own.values(), default=np.nan),
+                "paired_seeds": len(common),
+                "delta_mb": delta.value if delta else np.nan,
+                "delta_ci_low": delta.low if delta else np.nan,
+                "delta_ci_high": delta.high if delta else np.nan,
+            }
+        )
+    return pd.DataFrame(rows)
 
 
 def _eval_episodes(budget: Mapping[str, Any]) -> tuple[str, int]:

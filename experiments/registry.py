@@ -561,8 +561,10 @@ F7_LEARNED = (
     *(sdqn_plus_key(n) for n in (*SDQN_PLUS_NEXT, *SDQN_PLUS_CANDIDATES)),
 )  # fmt: skip
 F7_REFERENCES = (CIRCULAR, RANDOM, GREEDY)
-F7_ABLATIONS = tuple(key for key in _keys_of("F7") if key != SDQN_PLUS)
-"""SDQN+'s candidates, SDQN+ v1, and v1 with one ingredient replaced or removed, in table order."""
+F7_REMOVALS = tuple(sdqn_plus_key(name) for name in SDQN_PLUS_REMOVALS)
+"""SDQN+ with one ingredient removed (:data:`SDQN_PLUS_REMOVALS`), in table order."""
+F7_ABLATIONS = tuple(key for key in _keys_of("F7") if key != SDQN_PLUS and key not in F7_REMOVALS)
+"""SDQN+'s earlier configurations, SDQN+ v1, v1 with one ingredient replaced or removed: table order."""
 
 _GENERALIZATION_FIGURE_RUNS: dict[str, tuple[str, ...]] = {
     "F1": F1_KEYS,

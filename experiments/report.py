@@ -613,6 +613,54 @@ def _fmt_share(row: Mapping[str, Any]) -> str:
     return f"{100 * row['share_of_greedy']:.0f} %{ci}"
 
 
+def _fmt_delta(row: Mapping[str, Any]) -> str:
+    """``−2.10 [−3.00, −1.20]`` from a removal row's paired change (``–`` for SDQN+ or no paired seed)."""
+    if not row["paired_seeds"]:
+        return "–"
+    ci = (
+        f" [{row['delta_ci_low']:+.2f}, {row['delta_ci_high']:+.2f}]"
+        if np.isfinite(row["delta_ci_low"])
+        else ""
+    )
+    return f"{row['delta_mb']:+.2f}{ci}"
+
+
+def _removal_lines(rows: Sequence[Mapping[str, Any]], seeds: int) -> list[str]:
+    """The table of SDQN+ with one ingredient removed (``F7_removals.csv``), when F7 has its rows."""
+    if len(rows) < 2:
+        return []
+    names = ",".join(split_key(row["variant"])[1] for row in rows[1:])
+    few = sum(1 for row in rows[1:] if 0 < row["paired_seeds"] < seeds)
+    lines = [
+        "What each ingredient adds: SDQN+ with one ingredient removed, everything else as in "
+        "`zoo_configs/sdqn_plus.yml` (default scenario; data "
+        "[`figures/F7_removals.csv`](figures/F7_removals.csv); "
+        f"`python -m experiments.campaign --only F7 --variants {names} --seeds {seeds} -j 2`). The change is "
+        "the run's final throughput minus SDQN+'s on the same training seed, mean and 95 % CI over the "
+        "seeds both have:",
+        "",
+        "| variant | final throughput (Mb) [95 % CI] | seeds | share of greedy [95 % CI] "
+        "| change vs SDQN+ (Mb) |",
+        "|---|---|---|---|---|",
+        *(
+            "| " + " | ".join(map(str, cells)) + " |"
+            for cells in (
+                (row["label"], _fmt_final(row), row["n_seeds"], _fmt_share(row), _fmt_delta(row))
+                for row in rows
+            )
+        ),
+        "",
+    ]
+    if few:
+        lines += [
+            f"{few} of these rows have fewer than {seeds} paired seeds: with one seed the change is one "
+            f"reading without a CI. SDQN+'s own seeds span {rows[0]['seed_min_mb']:.2f}–"
+            f"{rows[0]['seed_max_mb']:.2f} Mb, so a change smaller than that spread is not yet a finding.",
+            "",
+        ]
+    return lines
+
+
 def _fmt_final(row: Mapping[str, Any]) -> str:
     if not row["n_seeds"]:
         return "not run yet"
@@ -813,6 +861,7 @@ def _sdqn_plus_section(
         + _paper_regime_goal(infos, budget, seeds),
         "",
         *_budgets_lines(info.extra.get("budgets", [])),
+        *_removal_lines(info.extra.get("removals", []), seeds),
         "The ladder of SDQN+ v1 (`zoo_configs/sdqn_plus_v1.yml`, MODEL.md §14.2; each rung adds one "
         "difficulty; final throughput, mean and 95 % CI over seeds, and its share of greedy on the same "
         "env):",
@@ -838,8 +887,9 @@ def _sdqn_plus_section(
         ]
     lines += [
         "",
-        "The ablation (default scenario; data [`figures/F7_ablation.csv`](figures/F7_ablation.csv)): SDQN+, "
-        "SDQN+ with one ingredient changed, SDQN+ v1 (`zoo_configs/sdqn_plus_v1.yml`, the first SDQN+), "
+        "How SDQN+ got here (default scenario; data [`figures/F7_ablation.csv`](figures/F7_ablation.csv)): "
+        "SDQN+, SDQN+ with one ingredient changed, SDQN+ v1 (`zoo_configs/sdqn_plus_v1.yml`, the first "
+        "SDQN+), "
         "v1 with one ingredient replaced by a candidate (the two that won, a set encoder and a per-agent "
         "potential, are SDQN+) or removed, and the paper's SDQN:",
         "",

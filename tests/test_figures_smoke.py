@@ -611,6 +611,39 @@ def test_budget_table_pairs_each_longer_configuration_with_its_own_paper_runs(tm
     assert table["final_mb"].tolist() == pytest.approx([5.0, 6.0])
 
 
+def test_removal_table_pairs_each_removal_with_sdqn_plus_on_the_same_seeds(tmp_path: Path) -> None:
+    """A removal's change is the mean of its per-seed differences to SDQN+ on the seeds both have; a seed
+    SDQN+ lacks is left out of it, and a removal with no run is a row without a change."""
+    from experiments.metrics import removal_table
+    from experiments.report import _removal_lines
+
+    paper = {"name": "paper", "episodes": 300, "eval_set": "evaluation", "n_eval_episodes": 2}
+    removal = registry.sdqn_plus_key("minus_branching")
+    _done_run(tmp_path, registry.GREEDY, 0, paper, [10.0])
+    for seed, final in enumerate((8.0, 6.0)):
+        _done_run(tmp_path, registry.SDQN_PLUS, seed, paper, [1.0, 4.0, final])
+    for seed, final in enumerate((5.0, 5.0, 9.0)):  # seed 2 has no SDQN+ run to pair with
+        _done_run(tmp_path, removal, seed, paper, [1.0, 4.0, final])
+
+    table = removal_table(Results.load(tmp_path)).set_index("variant")
+    assert table.index.tolist() == [registry.SDQN_PLUS, *registry.F7_REMOVALS]
+    assert table.loc[removal, "n_seeds"] == 3 and table.loc[removal, "paired_seeds"] == 2
+    assert table.loc[removal, "delta_mb"] == pytest.approx(((5 - 8) + (5 - 6)) / 2)
+    assert (
+        table.loc[removal, "delta_ci_low"] <= -3.0 + 1e-9 and table.loc[removal, "delta_ci_high"] >= -1 - 1e-9
+    )
+    assert table.loc[registry.SDQN_PLUS, "paired_seeds"] == 0
+    assert (table.loc[registry.SDQN_PLUS, "seed_min_mb"], table.loc[registry.SDQN_PLUS, "seed_max_mb"]) == (
+        6,
+        8,
+    )
+    unrun = registry.sdqn_plus_key("minus_dueling")
+    assert table.loc[unrun, "n_seeds"] == 0 and np.isnan(table.loc[unrun, "delta_mb"])
+    lines = _removal_lines(table.reset_index().to_dict("records"), seeds=5)
+    assert any("| -2.00 [" in line for line in lines)  # a change and its CI: 2 paired seeds
+    assert any("SDQN+'s own seeds span 6.00–8.00 Mb" in line for line in lines)
+
+
 def test_goal_sentence_counts_only_sdqn_plus_at_a_longer_budget() -> None:
     """A candidate above the goal at a longer budget is not SDQN+ reaching it; SDQN+ with every seed is."""
     from experiments.report import _goal_sentence
