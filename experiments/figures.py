@@ -66,21 +66,19 @@ from experiments.registry import (
     FINAL_FRACTION,
     GENERALIZATION,
     GREEDY,
-    LADDER,
     OUTAGE,
     PAPER_REGIME,
     REGIME_FIGURES,
     REGIME_TEXT,
     SDQN,
     SDQN_PLUS,
-    SDQN_PLUS_V1,
     SPECS,
     budget_text,
     claim_in_regime,
     f4_key,
     figure_id,
     in_regime,
-    ladder_key,
+    ladder_keys,
     regime_keys,
     regime_of,
     split_key,
@@ -530,7 +528,7 @@ def figure_f7(results: Results, out: Path) -> FigureInfo:
     for key in (
         *F7_REMOVALS,
         *F7_ABLATIONS,
-        *(ladder_key(r) for r in LADDER if ladder_key(r) != SDQN_PLUS_V1),
+        *ladder_keys(),
     ):
         counts[key] = len(results.get(key))
     caption = (

@@ -39,6 +39,7 @@ from experiments.registry import (
     F7_REMOVALS,
     FINAL_FRACTION,
     GREEDY,
+    LADDER_CONFIGS,
     LADDER_GREEDY,
     OUTAGE,
     PAPER,
@@ -428,14 +429,16 @@ def budget_table(results: Results, others: Mapping[str, Results] | None = None) 
 
 
 def ladder_table(results: Results) -> pd.DataFrame:
-    """SDQN+ on each rung of the ladder (MODEL.md §14.2) beside greedy on the same env."""
+    """Each configuration of :data:`LADDER_CONFIGS` on each rung of the ladder (MODEL.md §14.2) beside
+    greedy on the same env; rows by configuration, then rung."""
     rows = []
-    for rung, greedy_key in LADDER_GREEDY.items():
-        key = ladder_key(rung)  # L3: the default scenario, SDQN+ itself
-        greedy = results.get(greedy_key)
-        row = share_row(key, results.get(key), greedy)
-        row["greedy_mb"] = reference_estimate(greedy)[0].value if greedy else np.nan
-        rows.append({"rung": rung, **row})
+    for config in LADDER_CONFIGS:
+        for rung, greedy_key in LADDER_GREEDY.items():
+            key = ladder_key(rung, config)  # L3: the default scenario, the configuration's F7 run
+            greedy = results.get(greedy_key)
+            row = share_row(key, results.get(key), greedy)
+            row["greedy_mb"] = reference_estimate(greedy)[0].value if greedy else np.nan
+            rows.append({"config": config, "rung": rung, **row})
     return pd.DataFrame(rows)
 
 

@@ -288,7 +288,7 @@ LADDER: dict[str, tuple[str, dict[str, Any], dict[str, Any]]] = {
     "L2": ("+ γ > 0", {}, ONE_MAP),
     "L3": ("+ unseen maps (the default scenario)", {}, {}),
 }
-"""The learning ladder of SDQN+: each rung adds one difficulty to the one below."""
+"""The learning ladder of SDQN+ (and of v1): each rung adds one difficulty to the one below."""
 LADDER_GREEDY = {"L0": GREEDY_ONE_MAP_NO_FADING, "L1": GREEDY_ONE_MAP, "L2": GREEDY_ONE_MAP, "L3": GREEDY}
 """The greedy reference on each rung's env (γ does not change a one-step look-ahead)."""
 SDQN_PLUS_HEAD = {"net_arch": [128, 128], "action_blocks": [[7, 1], [7, 3], [7, 9], [7, 9], [7, 9]]}
@@ -401,12 +401,33 @@ SDQN_PLUS_REMOVALS: dict[str, tuple[str, dict[str, Any], dict[str, Any]]] = {
 """One ingredient of SDQN+ (zoo_configs/sdqn_plus.yml) removed at a time, everything else as it is."""
 
 
-def ladder_key(rung: str) -> str:
-    """The run of one rung of :data:`LADDER`: its own ``L/`` run, or SDQN+ v1 itself (default scenario)."""
+LADDER_CONFIGS: dict[str, tuple[str, str, str]] = {
+    # name: (label, algo, its L3 run: the default scenario, trained once under F7)
+    "sdqn_plus": ("SDQN+", "sdqn_plus", SDQN_PLUS),
+    "sdqn_plus_v1": ("SDQN+ v1", SDQN_PLUS_V1_ALGO, SDQN_PLUS_V1),
+}
+"""The configurations that climb :data:`LADDER`, the current SDQN+ first."""
+
+
+def ladder_key(rung: str, config: str = "sdqn_plus") -> str:
+    """The run of ``config`` (:data:`LADDER_CONFIGS`) on one rung of :data:`LADDER`: its own ``L/`` run, or
+    the configuration's own F7 run on L3 (the default scenario)."""
+    if config not in LADDER_CONFIGS:
+        raise ValueError(f"config={config!r} is invalid: expected one of {list(LADDER_CONFIGS)}")
     _, params, env_kwargs = LADDER[rung]
-    if not params and not env_kwargs:  # the default scenario: F7/sdqn_plus_v1 itself
-        return SDQN_PLUS_V1
-    return run_key("L", f"sdqn_plus_{rung}")
+    if not params and not env_kwargs:  # the default scenario: the F7 run itself
+        return LADDER_CONFIGS[config][2]
+    return run_key("L", f"{config}_{rung}")
+
+
+def ladder_keys() -> list[str]:
+    """Every ``L/`` run of :data:`LADDER_CONFIGS` (L3 is the configurations' F7 runs), table order."""
+    return [
+        ladder_key(rung, config)
+        for config in LADDER_CONFIGS
+        for rung in LADDER
+        if ladder_key(rung, config) != LADDER_CONFIGS[config][2]
+    ]
 
 
 def sdqn_plus_key(name: str) -> str:
@@ -421,21 +442,22 @@ def sdqn_plus_key(name: str) -> str:
 
 def _ladder_specs() -> list[RunSpec]:
     specs = []
-    for rung, (adds, params, env_kwargs) in LADDER.items():
-        if ladder_key(rung) == SDQN_PLUS_V1:  # trained once, under F7
-            continue
-        specs.append(
-            RunSpec.at(
-                ladder_key(rung),
-                f"SDQN+ v1, {rung}: {adds}",
-                "train",
-                SDQN_PLUS_V1_ALGO,
-                params=params,
-                env_kwargs=env_kwargs,
-                seeds="diagnostic",
-                smoke=False,
+    for config, (label, algo, _) in LADDER_CONFIGS.items():
+        for rung, (adds, params, env_kwargs) in LADDER.items():
+            if ladder_key(rung, config) not in ladder_keys():  # L3: trained once, under F7
+                continue
+            specs.append(
+                RunSpec.at(
+                    ladder_key(rung, config),
+                    f"{label}, {rung}: {adds}",
+                    "train",
+                    algo,
+                    params=params,
+                    env_kwargs=env_kwargs,
+                    seeds="diagnostic",
+                    smoke=False,
+                )
             )
-        )
     for key, env_kwargs in ((GREEDY_ONE_MAP_NO_FADING, {**NO_FADING, **ONE_MAP}), (GREEDY_ONE_MAP, ONE_MAP)):
         label = split_key(key)[1].replace("_", " ")
         specs.append(
@@ -574,7 +596,7 @@ _GENERALIZATION_FIGURE_RUNS: dict[str, tuple[str, ...]] = {
     "F5": (CIRCULAR, DQN, SDQN2D, MUTUAL, SDQN_NOMASK, SDQN, MASKPPO, GREEDY, RANDOM),
     "F6": (OUTAGE,),
     "D1": (SDQN, SDQN_USER_OFFSETS, SDQN_NO_FADING, GREEDY_NO_FADING, SDQN_BANDIT),
-    "L": (*_keys_of("L"), SDQN_PLUS_V1, GREEDY),
+    "L": (*_keys_of("L"), SDQN_PLUS, SDQN_PLUS_V1, GREEDY),
     "F7": (*_keys_of("F7"), SDQN, MASKPPO, GREEDY, CIRCULAR, RANDOM),
     "T1": (
         SDQN,

@@ -40,6 +40,7 @@ from experiments.registry import (
     GREEDY,
     GREEDY_NO_FADING,
     LADDER,
+    LADDER_CONFIGS,
     PAPER_REGIME,
     REGIME_FIGURES,
     REGIME_TEXT,
@@ -613,6 +614,48 @@ def _fmt_share(row: Mapping[str, Any]) -> str:
     return f"{100 * row['share_of_greedy']:.0f} %{ci}"
 
 
+def _ladder_verdict(label: str, rows: Sequence[Mapping[str, Any]]) -> str:
+    """Which rungs a configuration passes (≥ 80 % of greedy), among those it was run on."""
+    run = [r for r in rows if r["n_seeds"]]
+    failing = [r["rung"] for r in run if not r["share_of_greedy"] >= 0.8]
+    if not run:
+        return f"{label}: not run yet."
+    unrun = [r["rung"] for r in rows if not r["n_seeds"]]
+    if not failing:
+        text = f"{label}: every rung run ({', '.join(r['rung'] for r in run)}) at ≥ 80 % of greedy"
+        return text + (f"; not run yet: {', '.join(unrun)}." if unrun else ".")
+    passing = [r["rung"] for r in run if r["share_of_greedy"] >= 0.8]
+    text = f"{label}: the lowest rung below 80 % of greedy is **{failing[0]}**"
+    if any(rung > failing[0] for rung in passing):  # rungs are L0..L3: string order is rung order
+        later = [rung for rung in passing if rung > failing[0]]
+        verb = "passes" if len(later) == 1 else "pass"
+        return (
+            f"{text}, yet {', '.join(later)} {verb}: the harder rungs are not solved through the easier ones."
+        )
+    return text + "."
+
+
+def _ladder_lines(rows: Sequence[Mapping[str, Any]]) -> list[str]:
+    """The ladder table (``ladder.csv``): each configuration of ``LADDER_CONFIGS`` on each rung."""
+    lines = [
+        "The ladder (MODEL.md §14.2; each rung adds one difficulty; final throughput, mean and 95 % CI "
+        "over seeds, and its share of greedy on the same env):",
+        "",
+        "| configuration | rung | adds | final (Mb) | seeds | greedy (Mb) | share of greedy |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for row in rows:
+        label = LADDER_CONFIGS[row["config"]][0]
+        greedy = f"{row['greedy_mb']:.2f}" if np.isfinite(row["greedy_mb"]) else "n/a"
+        adds = LADDER[row["rung"]][0]
+        cells = (label, row["rung"], adds, _fmt_final(row), row["n_seeds"], greedy, _fmt_share(row))
+        lines.append("| " + " | ".join(map(str, cells)) + " |")
+    lines.append("")
+    for config, (label, _, _) in LADDER_CONFIGS.items():
+        lines += [_ladder_verdict(label, [r for r in rows if r["config"] == config]), ""]
+    return lines
+
+
 def _fmt_delta(row: Mapping[str, Any]) -> str:
     """``−2.10 [−3.00, −1.20]`` from a removal row's paired change (``–`` for SDQN+ or no paired seed)."""
     if not row["paired_seeds"]:
@@ -862,31 +905,9 @@ def _sdqn_plus_section(
         "",
         *_budgets_lines(info.extra.get("budgets", [])),
         *_removal_lines(info.extra.get("removals", []), seeds),
-        "The ladder of SDQN+ v1 (`zoo_configs/sdqn_plus_v1.yml`, MODEL.md §14.2; each rung adds one "
-        "difficulty; final throughput, mean and 95 % CI over seeds, and its share of greedy on the same "
-        "env):",
-        "",
-        "| rung | adds | SDQN+ v1 (Mb) | seeds | greedy (Mb) | share of greedy |",
-        "|---|---|---|---|---|---|",
+        *_ladder_lines(info.extra["ladder"]),
     ]
-    for row in info.extra["ladder"]:
-        adds = LADDER[row["rung"]][0]
-        greedy = f"{row['greedy_mb']:.2f}" if np.isfinite(row["greedy_mb"]) else "n/a"
-        cells = (row["rung"], adds, _fmt_final(row), row["n_seeds"], greedy, _fmt_share(row))
-        lines.append("| " + " | ".join(map(str, cells)) + " |")
-    failing = [r["rung"] for r in info.extra["ladder"] if r["n_seeds"] and not r["share_of_greedy"] >= 0.8]
-    if failing:
-        lines += [
-            "",
-            f"The lowest rung below 80 % of greedy is **{failing[0]}**"
-            + (
-                ": already greedy's own one-step problem fails, so the later rungs cannot pass either."
-                if failing[0] == "L0"
-                else "."
-            ),
-        ]
     lines += [
-        "",
         "How SDQN+ got here (default scenario; data [`figures/F7_ablation.csv`](figures/F7_ablation.csv)): "
         "SDQN+, SDQN+ with one ingredient changed, SDQN+ v1 (`zoo_configs/sdqn_plus_v1.yml`, the first "
         "SDQN+), "

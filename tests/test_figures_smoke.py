@@ -545,15 +545,38 @@ def test_validation_budget_plays_the_validation_episodes_never_the_evaluation_on
         registry.budget_for("paper", None, "test")
 
 
-def test_ladder_rungs_add_one_difficulty_each() -> None:
-    """L0 γ = 0, mean channel, one map; L1 + fading; L2 + γ > 0; L3 the default scenario."""
+@pytest.mark.parametrize(
+    ("config", "algo", "l3"),
+    [("sdqn_plus", "sdqn_plus", "F7/sdqn_plus"), ("sdqn_plus_v1", "sdqn_plus_v1", "F7/sdqn_plus_v1")],
+)
+def test_ladder_rungs_add_one_difficulty_each(config: str, algo: str, l3: str) -> None:
+    """L0 γ = 0, mean channel, one map; L1 + fading; L2 + γ > 0; L3 the default scenario, for SDQN+ and v1."""
     rungs = {s.variant: s for s in registry.RUNS if s.figure == "L" and s.kind == "train"}
-    l0, l1, l2 = (rungs[f"sdqn_plus_L{i}"] for i in range(3))
+    l0, l1, l2 = (rungs[f"{config}_L{i}"] for i in range(3))
     assert (l0.params, l0.env_kwargs) == ({"gamma": 0.0}, {"fading": False, "map_seed": 7})
     assert (l1.params, l1.env_kwargs) == ({"gamma": 0.0}, {"map_seed": 7})
     assert (l2.params, l2.env_kwargs) == ({}, {"map_seed": 7})
-    assert "sdqn_plus_L3" not in rungs and "F7/sdqn_plus_v1" in registry.FIGURE_RUNS["L"]  # L3: v1 itself
-    assert all(s.algo == "sdqn_plus_v1" for s in rungs.values())
+    assert f"{config}_L3" not in rungs and registry.ladder_key("L3", config) == l3  # L3: the F7 run
+    assert l3 in registry.FIGURE_RUNS["L"] and all(s.algo == algo for s in (l0, l1, l2))
+    with pytest.raises(ValueError, match="config='v2'"):
+        registry.ladder_key("L0", "v2")
+
+
+def test_ladder_verdict_says_when_a_harder_rung_passes_an_easier_failing_one() -> None:
+    """A failing L0 does not imply failing L3: the verdict names the later rungs that pass."""
+    from experiments.report import _ladder_verdict
+
+    def row(rung: str, share: float, seeds: int = 1) -> dict:
+        return {"rung": rung, "share_of_greedy": share, "n_seeds": seeds}
+
+    assert _ladder_verdict("SDQN+", [row("L0", 0.4), row("L1", 0.5), row("L3", 0.9)]) == (
+        "SDQN+: the lowest rung below 80 % of greedy is **L0**, yet L3 passes: the harder rungs are not "
+        "solved through the easier ones."
+    )
+    assert _ladder_verdict("v1", [row("L0", 0.3), row("L3", 0.3)]).endswith("is **L0**.")
+    assert _ladder_verdict("v1", [row("L0", 0.0, seeds=0)]) == "v1: not run yet."
+    assert _ladder_verdict("x", [row("L0", 0.9), row("L3", 0.85)]).endswith("(L0, L3) at ≥ 80 % of greedy.")
+    assert _ladder_verdict("x", [row("L0", 0, seeds=0), row("L3", 0.85)]).endswith("; not run yet: L0.")
 
 
 def _done_run(root: Path, key: str, seed: int, budget: dict, curve: list[float]) -> None:
