@@ -345,12 +345,15 @@ def _estimate_columns(name: str, est: stats.Estimate | None) -> dict[str, float]
 
 
 def share_row(key: str, runs: Sequence[RunData], greedy: Sequence[RunData]) -> dict[str, Any]:
-    """Final throughput (mean, CI over seeds) and its share of greedy's (ratio CI), one table row."""
+    """Final throughput (mean, CI over seeds) and its share of greedy's (:func:`share_of_reference`), one
+    table row.
+
+    Why not a ratio CI that also resamples greedy's evaluation episodes: every run plays the same fixed
+    evaluation episodes (MODEL.md §12), so greedy's throughput on them is one number, not a sample; its
+    spread over episodes is shared by both sides and widened the interval with noise neither has
+    (92 % [82, 104] against [89, 94] for the same runs in the regimes table)."""
     final = stats.mean_ci(per_seed(runs, final_throughput)) if runs else None
-    share = None
-    if runs and greedy:
-        samples, _ = reference_samples(greedy)
-        share = stats.ratio_ci(per_seed(runs, final_throughput), list(samples.values()))
+    share = share_of_reference(runs, greedy)
     return {
         "variant": key,
         "label": SPECS[key].label,
@@ -358,9 +361,9 @@ def share_row(key: str, runs: Sequence[RunData], greedy: Sequence[RunData]) -> d
         "final_mb": final.value if final else np.nan,
         "final_ci_low": final.low if final else np.nan,
         "final_ci_high": final.high if final else np.nan,
-        "share_of_greedy": share.value + 1 if share else np.nan,
-        "share_ci_low": share.low + 1 if share else np.nan,
-        "share_ci_high": share.high + 1 if share else np.nan,
+        "share_of_greedy": share.value if share else np.nan,
+        "share_ci_low": share.low if share else np.nan,
+        "share_ci_high": share.high if share else np.nan,
     }
 
 

@@ -667,6 +667,33 @@ def test_removal_table_pairs_each_removal_with_sdqn_plus_on_the_same_seeds(tmp_p
     assert any("SDQN+'s own seeds span 6.00–8.00 Mb" in line for line in lines)
 
 
+def test_share_of_greedy_resamples_seeds_not_greedys_fixed_evaluation_episodes(tmp_path: Path) -> None:
+    """Greedy plays the same fixed evaluation episodes as every run: its spread over them is no sampling
+    noise, so a greedy of 5 and 15 Mb on two episodes gives the interval of a greedy at 10 Mb on both."""
+    from experiments.metrics import share_row
+
+    paper = {"name": "paper", "episodes": 300, "eval_set": "evaluation", "n_eval_episodes": 2}
+    for seed, final in enumerate((6.0, 8.0, 7.0)):
+        _done_run(tmp_path / "flat", registry.SDQN_PLUS, seed, paper, [1.0, final])
+        _done_run(tmp_path / "spread", registry.SDQN_PLUS, seed, paper, [1.0, final])
+    _done_run(tmp_path / "flat", registry.GREEDY, 0, paper, [10.0])
+    spread = tmp_path / "spread" / "F5" / "greedy" / "seed0"
+    spread.mkdir(parents=True)
+    table = {"episode": [300.0], "mean_throughput_mb": [10.0], "seed10000": [5.0], "seed10001": [15.0]}
+    pd.DataFrame(table).to_csv(spread / "eval_curve.csv", index=False)
+    mark_done(spread, {"figure": "F5", "variant": "greedy", "seed": 0, "budget": paper})
+
+    rows = []
+    for folder in ("flat", "spread"):
+        found = Results.load(tmp_path / folder)
+        rows.append(share_row(registry.SDQN_PLUS, found.get(registry.SDQN_PLUS), found.get(registry.GREEDY)))
+    flat, spread_row = rows
+    assert flat["share_of_greedy"] == pytest.approx(0.7)
+    assert 0.6 - 1e-9 <= flat["share_ci_low"] < 0.7 < flat["share_ci_high"] <= 0.8 + 1e-9  # 6, 7, 8 over 10
+    for key in ("share_of_greedy", "share_ci_low", "share_ci_high"):
+        assert spread_row[key] == pytest.approx(flat[key])
+
+
 def test_goal_sentence_counts_only_sdqn_plus_at_a_longer_budget() -> None:
     """A candidate above the goal at a longer budget is not SDQN+ reaching it; SDQN+ with every seed is."""
     from experiments.report import _goal_sentence
