@@ -521,8 +521,7 @@ def figure_f7(results: Results, out: Path) -> FigureInfo:
     counts, budget = _schemes_figure(results, out, "F7", title, F7_LEARNED, F7_REFERENCES)
     ablation = ablation_table(results)
     _write_csv(ablation, out / "F7_ablation.csv")
-    removals = removal_table(results)
-    _write_csv(removals, out / "F7_removals.csv")
+    removals = _removals_figure(results, out)
     ladder = ladder_table(results)
     _write_csv(ladder, out / "ladder.csv")
     for key in (
@@ -550,6 +549,35 @@ def figure_f7(results: Results, out: Path) -> FigureInfo:
         "budgets": _budgets_figure(results, out).to_dict("records"),
     }
     return FigureInfo("F7", title, caption, "F7.png", "F7.csv", counts, extra)
+
+
+def _removals_figure(results: Results, out: Path) -> pd.DataFrame:
+    """SDQN+ with one ingredient removed (:func:`removal_table`): ``F7_removals.{png,csv}``, each removal's
+    change against SDQN+ on the same seeds (bar: mean, whiskers: 95 % CI where two or more seeds pair)."""
+    table = removal_table(results)
+    rows = table[table["paired_seeds"] > 0]
+    fig, ax = _figure(height=1.6 + 0.45 * max(len(rows), 1))
+    y = np.arange(len(rows))[::-1]
+    low = (rows["delta_mb"] - rows["delta_ci_low"]).fillna(0.0)
+    high = (rows["delta_ci_high"] - rows["delta_mb"]).fillna(0.0)
+    ax.barh(y, rows["delta_mb"], xerr=np.vstack([low, high]), color="tab:red", alpha=0.7, capsize=3)
+    names = [f"− {split_key(k)[1].removeprefix('sdqn_plus_minus_').replace('_', ' ')} ({n} seed(s))"
+             for k, n in zip(rows["variant"], rows["paired_seeds"], strict=True)]  # fmt: skip
+    ax.set_yticks(y, names, fontsize=8)
+    ax.axvline(0.0, color="0.3", lw=0.8)
+    full = table.iloc[0]  # SDQN+: its own seeds around their mean, the size of one seed's luck
+    if full["n_seeds"] >= 2:
+        spread = (full["seed_min_mb"] - full["final_mb"], full["seed_max_mb"] - full["final_mb"])
+        ax.axvspan(*spread, color="0.6", alpha=0.3, lw=0, label="SDQN+'s seeds around their mean")
+    title = "F7: SDQN+ with one ingredient removed"
+    _finish_axes(ax, "change in final throughput vs SDQN+, same seed (Mb)", "", title, not len(rows))
+    _save(
+        fig,
+        out / "F7_removals.png",
+        "bar: mean over the seeds both have; whiskers: 95 % percentile bootstrap",
+    )
+    _write_csv(table, out / "F7_removals.csv")
+    return table
 
 
 def _budgets_figure(results: Results, out: Path) -> pd.DataFrame:

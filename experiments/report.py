@@ -693,6 +693,8 @@ def _removal_lines(rows: Sequence[Mapping[str, Any]], seeds: int) -> list[str]:
             )
         ),
         "",
+        "![F7: SDQN+ with one ingredient removed](figures/F7_removals.png)",
+        "",
     ]
     if few:
         lines += [
