@@ -524,11 +524,7 @@ def figure_f7(results: Results, out: Path) -> FigureInfo:
     removals = _removals_figure(results, out)
     ladder = ladder_table(results)
     _write_csv(ladder, out / "ladder.csv")
-    for key in (
-        *F7_REMOVALS,
-        *F7_ABLATIONS,
-        *ladder_keys(),
-    ):
+    for key in (*F7_REMOVALS, *F7_ABLATIONS, *ladder_keys()):
         counts[key] = len(results.get(key))
     caption = (
         "**F7.** Evaluation throughput vs training episode of SDQN+ (zoo_configs/sdqn_plus.yml: "

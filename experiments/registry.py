@@ -444,7 +444,7 @@ def _ladder_specs() -> list[RunSpec]:
     specs = []
     for config, (label, algo, _) in LADDER_CONFIGS.items():
         for rung, (adds, params, env_kwargs) in LADDER.items():
-            if ladder_key(rung, config) not in ladder_keys():  # L3: trained once, under F7
+            if ladder_key(rung, config) == LADDER_CONFIGS[config][2]:  # L3: trained once, under F7
                 continue
             specs.append(
                 RunSpec.at(

@@ -648,24 +648,31 @@ def _ladder_lines(rows: Sequence[Mapping[str, Any]]) -> list[str]:
         label = LADDER_CONFIGS[row["config"]][0]
         greedy = f"{row['greedy_mb']:.2f}" if np.isfinite(row["greedy_mb"]) else "n/a"
         adds = LADDER[row["rung"]][0]
-        cells = (label, row["rung"], adds, _fmt_final(row), row["n_seeds"], greedy, _fmt_share(row))
-        lines.append("| " + " | ".join(map(str, cells)) + " |")
+        lines.append(
+            _md_row((label, row["rung"], adds, _fmt_final(row), row["n_seeds"], greedy, _fmt_share(row)))
+        )
     lines.append("")
     for config, (label, _, _) in LADDER_CONFIGS.items():
         lines += [_ladder_verdict(label, [r for r in rows if r["config"] == config]), ""]
     return lines
 
 
+def _fmt_estimate(value: float, low: float, high: float, spec: str = ".2f") -> str:
+    """``value [low, high]`` in ``spec``; the bracket only where the CI exists (two or more seeds)."""
+    ci = f" [{low:{spec}}, {high:{spec}}]" if np.isfinite(low) else ""
+    return f"{value:{spec}}{ci}"
+
+
+def _md_row(cells: Sequence[Any]) -> str:
+    """One Markdown table row."""
+    return "| " + " | ".join(map(str, cells)) + " |"
+
+
 def _fmt_delta(row: Mapping[str, Any]) -> str:
-    """``−2.10 [−3.00, −1.20]`` from a removal row's paired change (``–`` for SDQN+ or no paired seed)."""
+    """``-2.10 [-3.00, -1.20]`` from a removal row's paired change (``–`` for SDQN+ or no paired seed)."""
     if not row["paired_seeds"]:
         return "–"
-    ci = (
-        f" [{row['delta_ci_low']:+.2f}, {row['delta_ci_high']:+.2f}]"
-        if np.isfinite(row["delta_ci_low"])
-        else ""
-    )
-    return f"{row['delta_mb']:+.2f}{ci}"
+    return _fmt_estimate(row["delta_mb"], row["delta_ci_low"], row["delta_ci_high"], "+.2f")
 
 
 def _removal_lines(rows: Sequence[Mapping[str, Any]], seeds: int) -> list[str]:
@@ -686,11 +693,8 @@ def _removal_lines(rows: Sequence[Mapping[str, Any]], seeds: int) -> list[str]:
         "| change vs SDQN+ (Mb) |",
         "|---|---|---|---|---|",
         *(
-            "| " + " | ".join(map(str, cells)) + " |"
-            for cells in (
-                (row["label"], _fmt_final(row), row["n_seeds"], _fmt_share(row), _fmt_delta(row))
-                for row in rows
-            )
+            _md_row((row["label"], _fmt_final(row), row["n_seeds"], _fmt_share(row), _fmt_delta(row)))
+            for row in rows
         ),
         "",
         "![F7: SDQN+ with one ingredient removed](figures/F7_removals.png)",
@@ -709,12 +713,7 @@ def _removal_lines(rows: Sequence[Mapping[str, Any]], seeds: int) -> list[str]:
 def _fmt_final(row: Mapping[str, Any]) -> str:
     if not row["n_seeds"]:
         return "not run yet"
-    ci = (
-        f" [{row['final_ci_low']:.2f}, {row['final_ci_high']:.2f}]"
-        if np.isfinite(row["final_ci_low"])
-        else ""
-    )
-    return f"{row['final_mb']:.2f}{ci}"
+    return _fmt_estimate(row["final_mb"], row["final_ci_low"], row["final_ci_high"])
 
 
 def _regression_lines(docs_dir: Path | None) -> list[str]:
