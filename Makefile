@@ -39,6 +39,9 @@ ARGS ?=
 UNSAFE_LOAD ?=
 # soak: random valid turns over hypothesis-generated configs, every env invariant checked per turn.
 SOAK_TURNS ?= 1000000
+# sanity: seeds per learner on CartPole-v1 and the masked gridworld; the results JSON.
+SANITY_SEEDS ?= 10
+SANITY_OUT ?= results/sanity/sanity.json
 # enjoy: run id (0 = latest), turns to play (empty: one episode of the run's own config, 180 s × U turns),
 # optional GIF.
 EXP_ID ?= 0
@@ -65,7 +68,7 @@ endif
 ZOO_ARGS = --algo $(ALGO) --env $(ENV_ID) --gym-packages envs --device $(DEVICE) --num-threads $(THREADS) \
 	$(if $(filter-out 0,$(UNSAFE_LOAD)),--unsafe-load)
 
-.PHONY: help venv test wheel-test lint format train tensorboard enjoy tune plot bench soak
+.PHONY: help venv test wheel-test lint format train tensorboard enjoy tune plot bench soak sanity
 
 help: ## list targets and variables
 	@echo "Targets:"
@@ -129,6 +132,9 @@ bench: $(VENV_STAMP) ## env and learner speed benchmarks
 
 soak: $(VENV_STAMP) ## SOAK_TURNS (10⁶) random valid turns over generated configs, env invariants checked every turn
 	$(PY) benchmarks/soak.py --turns $(SOAK_TURNS)
+
+sanity: $(VENV_STAMP) ## MaskedSharedDQN vs SB3 DQN on CartPole-v1, and a masked gridworld's optimum (~40 min)
+	$(PY) benchmarks/sanity.py --seeds $(SANITY_SEEDS) --out $(SANITY_OUT)
 
 # --- results report (experiments/, MODEL.md §11–12) -------------------------------------------------
 # `make figures`: every run of F1–F6 and T1 (finished runs are skipped: stop and rerun at will; other
