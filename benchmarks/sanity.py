@@ -280,12 +280,12 @@ def main() -> None:
         )
     sb3 = [row["sb3_dqn"] for row in cartpole]
     masked = [row["masked_shared_dqn"] for row in cartpole]
-    result["mann_whitney_p"] = float(mannwhitneyu(sb3, masked).pvalue) if args.seeds > 1 else None
+    result["mann_whitney_p"] = float(mannwhitneyu(sb3, masked).pvalue) if args.seeds > 1 else float("nan")
     write_json(args.out, result)
     print(
         f"  median SB3 DQN {np.median(sb3):.1f}, MaskedSharedDQN {np.median(masked):.1f}; seeds at 500: "
         f"{sum(r == 500 for r in sb3)} and {sum(r == 500 for r in masked)}; "
-        f"Mann-Whitney U p = {result['mann_whitney_p']}"
+        f"Mann-Whitney U p = {result['mann_whitney_p']:.2f}"
     )
 
 
