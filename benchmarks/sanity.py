@@ -153,6 +153,10 @@ class MaskedGridWorld(gym.Env):
     def _inside(self, cell: tuple[int, int]) -> bool:
         return 0 <= cell[0] < self.n_rows and 0 <= cell[1] < self.n_columns
 
+    def _index(self, cell: tuple[int, int]) -> int:
+        """The cell's position in the one-hot observation and in the shortest-path graph."""
+        return cell[0] * self.n_columns + cell[1]
+
     def _target(self, cell: tuple[int, int], action: int) -> tuple[int, int]:
         return (cell[0] + int(MOVES[action, 0]), cell[1] + int(MOVES[action, 1]))
 
@@ -166,7 +170,7 @@ class MaskedGridWorld(gym.Env):
 
     def _observation(self) -> dict[str, np.ndarray]:
         one_hot = np.zeros(self.n_rows * self.n_columns, dtype=np.float32)
-        one_hot[self._cell[0] * self.n_columns + self._cell[1]] = 1.0
+        one_hot[self._index(self._cell)] = 1.0
         return {"obs": one_hot, "action_mask": self.mask_of(self._cell)}
 
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[dict, dict]:
@@ -193,12 +197,11 @@ class MaskedGridWorld(gym.Env):
                 for action in np.flatnonzero(allowed):
                     target = self._target(cell, int(action))
                     if self._inside(target):
-                        rows.append(row * self.n_columns + column)
-                        columns.append(target[0] * self.n_columns + target[1])
+                        rows.append(self._index(cell))
+                        columns.append(self._index(target))
         graph = sparse.csr_matrix((np.ones(len(rows)), (rows, columns)), shape=(n_cells, n_cells))
-        start = self.start[0] * self.n_columns + self.start[1]
-        goal = self.goal[0] * self.n_columns + self.goal[1]
-        return -float(shortest_path(graph, indices=start, unweighted=True)[goal])
+        distances = shortest_path(graph, indices=self._index(self.start), unweighted=True)
+        return -float(distances[self._index(self.goal)])
 
 
 GRID_PARAMS: dict[str, Any] = {
