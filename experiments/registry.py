@@ -650,6 +650,10 @@ FIGURES = tuple(FIGURE_RUNS)
 REQUIRED_SEEDS = {"F1": 5, "F3": 5, "F5": 5, "T1": 5, "F4": 3, "F7": 5}
 REQUIRED_SEEDS |= {figure_id(f, PAPER_REGIME): REQUIRED_SEEDS[f] for f in ("F1", "F3", "F5", "T1", "F7")}
 """The issue's minimum seeds at the paper's budget; fewer is reported as such."""
+REQUIRED_RUNS: dict[str, tuple[str, ...]] = {"F7": (SDQN_PLUS, *F7_REMOVALS, *F7_REFERENCES, SDQN, MASKPPO)}
+"""The runs a figure's seed requirement applies to, where not all its runs (default: all of them). F7's
+are SDQN+, its removals (the ablation table) and the curves beside them; SDQN+'s earlier configurations
+and v1's ablations were one- to three-seed steps of the search, kept as measured."""
 
 
 def regime_keys(keys: tuple[str, ...], regime: str) -> tuple[str, ...]:

@@ -45,6 +45,7 @@ from experiments.registry import (
     REGIME_FIGURES,
     REGIME_TEXT,
     REGIMES,
+    REQUIRED_RUNS,
     REQUIRED_SEEDS,
     ROOT,
     SDQN,
@@ -285,16 +286,25 @@ def _budget_section(results: Results, infos: Mapping[str, FigureInfo]) -> list[s
         present = [c for c in counts if c]
         # A deterministic reference (one run) meets any seed requirement by being there.
         seeded = [len(results.get(k)) for k in keys if SPECS[k].seeds != "one" and results.get(k)]
+        required = set(REQUIRED_RUNS.get(name, keys))
+        required_seeded = [
+            len(results.get(k)) for k in keys if k in required and SPECS[k].seeds != "one" and results.get(k)
+        ]
         shown = seeded or present or [0]
         seeds = f"{min(shown)}–{max(shown)}" if min(shown) != max(shown) else str(max(shown))
         seeds += " (+ 1 run per deterministic reference)" if 0 < len(seeded) < len(present) else ""
         need = REQUIRED_SEEDS.get(name)
-        enough = need is not None and all(c >= need for c in seeded)
+        enough = need is not None and all(c >= need for c in required_seeded)
         ok = paper and enough and len(present) == len(counts)
         if not present:
             status = "**not run yet**"
         elif name in ("F2", "F6", figure_id("F2", PAPER_REGIME)):
             status = "complete"
+        elif ok and len(required_seeded) < len(seeded):
+            fewer = sum(1 for k in keys if k not in required and 0 < len(results.get(k)) < need)
+            status = "meets the requirement" + (
+                f" (its required runs; {fewer} exploratory variant(s) with fewer seeds)" if fewer else ""
+            )
         elif ok:
             status = "meets the requirement"
         else:

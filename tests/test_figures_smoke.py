@@ -487,6 +487,27 @@ def test_a_deterministic_reference_meets_the_seed_requirement_with_one_run(tmp_p
     assert "fewer than 5 seeds" in row
 
 
+def test_f7_s_seed_requirement_is_sdqn_plus_its_removals_and_the_references(tmp_path: Path) -> None:
+    """F7's one-seed search steps (v1's ablations) do not fail the requirement; a removal with 4 does."""
+    from experiments.registry import FIGURE_RUNS, REQUIRED_RUNS, SPECS
+    from experiments.report import _budget_section
+
+    paper = {"name": "paper", "episodes": 300}
+
+    def runs(n: int) -> list[RunData]:
+        return [RunData(seed, {"budget": paper}, tmp_path) for seed in range(n)]
+
+    required = set(REQUIRED_RUNS["F7"])
+    exploratory = [k for k in FIGURE_RUNS["F7"] if k not in required]
+    assert exploratory and "F7/sdqn_plus_minus_user_offsets" in required
+    full = {k: runs(1 if SPECS[k].seeds == "one" or k not in required else 5) for k in FIGURE_RUNS["F7"]}
+    row = next(line for line in _budget_section(Results(tmp_path, full), {}) if line.startswith("| F7 "))
+    assert f"meets the requirement (its required runs; {len(exploratory)} exploratory" in row
+    short = {**full, "F7/sdqn_plus_minus_user_offsets": runs(4)}
+    row = next(line for line in _budget_section(Results(tmp_path, short), {}) if line.startswith("| F7 "))
+    assert "fewer than 5 seeds" in row
+
+
 def test_f4_reading_hand_values() -> None:
     from experiments.metrics import f4_reading
 
