@@ -18,7 +18,8 @@ The regimes (MODEL.md §13) are an axis of the run table. Every run above is in 
 regime* (destinations redrawn every episode, a new map per evaluation episode), and its key is the plain
 ``<figure>/<variant>``. The runs of F1, F2, F3, F5 and T1 are repeated in the *paper regime*: key
 ``<figure>/<variant>@paper`` (:func:`in_regime`), and training seed s trains and is evaluated on the one
-scenario ``scenario_seed = 1000 + s`` (:func:`scenario_seed`); the figures of that regime are
+scenario ``scenario_seed = 1000 + s`` (:func:`scenario_seed`) with the paper's start
+(:data:`PAPER_REGIME_ENV`); the figures of that regime are
 ``F1_paper``, ``F2_paper``, ``F3_paper``, ``F5_paper`` and ``T1_paper`` (:func:`figure_id`).
 """
 
@@ -30,6 +31,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+from envs.uav_noma.config import PAPER_USER_START_RADIUS_M
 
 ROOT = Path(__file__).resolve().parents[1]
 """The repository (conf-file paths and the default ``results/`` and ``docs/`` are relative to it)."""
@@ -78,7 +81,9 @@ shares no integer with the training seeds (0, 1, …, 999), the evaluation (1000
 seeds then covers the scenario as well as the training noise, so a claim is not about one map alone."""
 REGIME_TEXT = {
     PAPER_REGIME: "training seed s trains and is evaluated on one fixed scenario, scenario_seed = 1000 + s, "
-    "which fixes map, debris and destinations; only the UAV starts and the fading change between episodes",
+    "which fixes map, debris and destinations; only the UAV starts and the fading change between episodes; "
+    "users start as the paper's, in three pairs 150 m from the CCC (user_start_radius_m = 150), so the "
+    "first interval serves 2 users per UAV",
     GENERALIZATION: "destinations redrawn every episode; each evaluation episode on a map of its own, never "
     "trained on",
 }
@@ -94,10 +99,18 @@ def scenario_seed(seed: int) -> int:
     return SCENARIO_SEED_BASE + seed
 
 
+PAPER_REGIME_ENV = {"user_start_radius_m": PAPER_USER_START_RADIUS_M}
+"""What the paper regime sets besides its scenario: the paper's start (MODEL.md §3.3, §13.2).
+
+Why in the regime, not only in the default: the paper regime is the authors' set-up, and theirs serves
+"2 users each" in the first 60 s. The default (generalization regime) keeps users on the CCC until its
+results are regenerated; a paper-regime result run now then stays valid when the default changes."""
+
+
 def regime_env_kwargs(regime: str, seed: int) -> dict[str, Any]:
     """The env overrides of a regime for training seed ``seed`` (training and evaluation envs alike)."""
     _check_regime(regime)
-    return {"scenario_seed": scenario_seed(seed)} if regime == PAPER_REGIME else {}
+    return {"scenario_seed": scenario_seed(seed), **PAPER_REGIME_ENV} if regime == PAPER_REGIME else {}
 
 
 def _check_regime(regime: str) -> None:

@@ -181,7 +181,8 @@ def _regimes_paragraph(
     gain = {r: _ci_text(_scheme(infos, SDQN, r), "learning_gain", share=False) for r in REGIMES}
     share = {r: _ci_text(_scheme(infos, SDQN, r), "share_of_greedy", share=True) for r in REGIMES}
     lines.append(
-        "Why they can differ: the regimes differ in the scenario alone. In one fixed scenario a network "
+        "Why they can differ: the regimes differ in the scenario, and in where users start (the paper "
+        "regime's three pairs against the default's users on the CCC). In one fixed scenario a network "
         "can tie good actions to its own position and the CSI, memorizing where its users drive; across "
         "unseen maps the state of eq. 22, which holds no user geometry, cannot tell it where they go. "
         "Measured, SDQN's final throughput vs its untrained network (paired by seed): paper regime "

@@ -107,12 +107,12 @@ def test_paper_regime_runs_train_and_evaluate_on_their_seeds_scenario(smoke: dic
     assert {r.spec.kind for r in paper} == {"train", "scripted"} and len(paper) == 32  # 2 of SDQN+
     for run in paper:
         spec = json.loads((run.folder(smoke["results"]) / results.SPEC).read_text())
-        scenario = {"scenario_seed": 1000 + run.seed}
+        scenario = {"scenario_seed": 1000 + run.seed, "user_start_radius_m": 150.0}
         assert spec["regime"] == registry.PAPER_REGIME
         assert spec["env_kwargs"].items() >= scenario.items()  # what every evaluation env is built with
         if spec["kind"] == "train":
             assert spec["train"]["env_kwargs"].items() >= scenario.items()
-            assert f"scenario_seed:{1000 + run.seed}" in spec["train_command"]
+            assert f"scenario_seed:{1000 + run.seed} user_start_radius_m:150.0" in spec["train_command"]
             (saved,) = (run.folder(smoke["results"]) / "logs").glob("*/*/UAVNoma-v0/config.yml")
             assert dict(read_run_yaml(saved)["env_kwargs"]).items() >= scenario.items()
     general = json.loads((smoke["results"] / "F5" / "greedy" / "seed0" / results.SPEC).read_text())

@@ -67,7 +67,11 @@ def test_sdqn_plus_has_a_paper_regime_twin_beside_greedy() -> None:
         a.env_kwargs,
         PAPER_REGIME,
     )
-    assert SPECS[f"{registry.SDQN_PLUS}@paper"].seed_env_kwargs(3) == {"scenario_seed": 1003}
+    assert SPECS[f"{registry.SDQN_PLUS}@paper"].seed_env_kwargs(3) == {
+        "scenario_seed": 1003,
+        "user_start_radius_m": 150.0,  # the paper's start: 2 users per UAV in the first interval
+    }
+    assert SPECS[registry.SDQN_PLUS].seed_env_kwargs(3) == {}
 
 
 def test_each_training_seed_has_its_own_scenario_shared_by_every_variant() -> None:
@@ -130,9 +134,12 @@ def test_paper_regime_spec_carries_the_scenario_in_training_and_evaluation() -> 
     run = Run(SPECS[in_regime(registry.MUTUAL, PAPER_REGIME)], 3)
     spec = launch.make_spec_json(run, SMOKE, Path("/tmp/results"))
     assert spec["regime"] == PAPER_REGIME
-    assert spec["env_kwargs"] == {"equal_clusters": True, "duration_s": 10.0, "scenario_seed": 1003}
-    assert spec["train"]["env_kwargs"] == {"duration_s": 10.0, "scenario_seed": 1003}
-    assert "--env-kwargs duration_s:10.0 scenario_seed:1003 " in spec["train_command"]
+    start = {"user_start_radius_m": 150.0}
+    assert spec["env_kwargs"] == {"equal_clusters": True, "duration_s": 10.0, "scenario_seed": 1003, **start}
+    assert spec["train"]["env_kwargs"] == {"duration_s": 10.0, "scenario_seed": 1003, **start}
+    assert (
+        "--env-kwargs duration_s:10.0 scenario_seed:1003 user_start_radius_m:150.0 " in spec["train_command"]
+    )
     with pytest.raises(ValueError, match="expected its seed"):
         launch.run_env_kwargs(run.spec, SMOKE)
 
