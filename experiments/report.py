@@ -151,6 +151,26 @@ def _paper_regime_status(
     return text, ran
 
 
+def regime_differences(
+    paper_rows: list[Mapping[str, Any]], general_rows: list[Mapping[str, Any]]
+) -> tuple[list[str], list[str]]:
+    """The claims whose verdicts differ between the regimes, and those not compared yet.
+
+    Why the second list: with one seed a claim's interval cannot be estimated, so its verdict is
+    "inconclusive" by construction; against a verdict of the other regime that is no difference.
+    """
+    other = {r["id"]: r["verdict"] for r in general_rows}
+    differ, few = [], []
+    for row in paper_rows:
+        seeds = [int(n) for n in (row.get("n_a"), row.get("n_b")) if n not in (None, "")]
+        if any(n < 2 for n in seeds):
+            few.append(row["id"])
+        elif row["verdict"] != other.get(row["id"]):
+            verdicts = f"paper regime: {row['verdict']}; generalization: {other.get(row['id'], NOT_RUN)}"
+            differ.append(f"{row['id']} ({verdicts})")
+    return differ, few
+
+
 def _regimes_paragraph(
     infos: Mapping[str, FigureInfo], results: Results, budget: Mapping[str, Any] | None, seeds: int, f4: int
 ) -> list[str]:
@@ -167,17 +187,13 @@ def _regimes_paragraph(
         f"{_verdict_groups(general_rows)}. C12 (F6) is a simulation without a scenario, the same in both."
     ]
     if ran:
-        other = {r["id"]: r["verdict"] for r in general_rows}
-        differ = [
-            f"{r['id']} (paper regime: {r['verdict']}; generalization: {other.get(r['id'], NOT_RUN)})"
-            for r in ran
-            if r["verdict"] != other.get(r["id"])
-        ]
-        lines.append(
-            f"The regimes differ on {', '.join(differ)}."
-            if differ
-            else "The regimes agree on every claim that has run in both."
-        )
+        differ, few = regime_differences(ran, general_rows)
+        if differ:
+            lines.append(f"The regimes differ on {', '.join(differ)}.")
+        elif len(few) < len(ran):
+            lines.append("The regimes agree on every claim compared in both.")
+        if few:
+            lines.append(f"Not compared yet (fewer than 2 seeds in the paper regime): {', '.join(few)}.")
     gain = {r: _ci_text(_scheme(infos, SDQN, r), "learning_gain", share=False) for r in REGIMES}
     share = {r: _ci_text(_scheme(infos, SDQN, r), "share_of_greedy", share=True) for r in REGIMES}
     lines.append(
