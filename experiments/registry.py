@@ -82,8 +82,8 @@ seeds then covers the scenario as well as the training noise, so a claim is not 
 REGIME_TEXT = {
     PAPER_REGIME: "training seed s trains and is evaluated on one fixed scenario, scenario_seed = 1000 + s, "
     "which fixes map, debris and destinations; only the UAV starts and the fading change between episodes; "
-    "users start as the paper's, in three pairs 150 m from the CCC (user_start_radius_m = 150), so the "
-    "first interval serves 2 users per UAV",
+    f"users start as the paper's, in three pairs {PAPER_USER_START_RADIUS_M:g} m from the CCC "
+    f"(user_start_radius_m = {PAPER_USER_START_RADIUS_M:g}), so the first interval serves 2 users per UAV",
     GENERALIZATION: "destinations redrawn every episode; each evaluation episode on a map of its own, never "
     "trained on",
 }

@@ -302,11 +302,10 @@ def _budget_section(results: Results, infos: Mapping[str, FigureInfo]) -> list[s
         counts = [len(results.get(k)) for k in keys]
         present = [c for c in counts if c]
         # A deterministic reference (one run) meets any seed requirement by being there.
-        seeded = [len(results.get(k)) for k in keys if SPECS[k].seeds != "one" and results.get(k)]
+        by_key = {k: len(results.get(k)) for k in keys if SPECS[k].seeds != "one" and results.get(k)}
+        seeded = list(by_key.values())
         required = set(REQUIRED_RUNS.get(name, keys))
-        required_seeded = [
-            len(results.get(k)) for k in keys if k in required and SPECS[k].seeds != "one" and results.get(k)
-        ]
+        required_seeded = [c for k, c in by_key.items() if k in required]
         shown = seeded or present or [0]
         seeds = f"{min(shown)}–{max(shown)}" if min(shown) != max(shown) else str(max(shown))
         seeds += " (+ 1 run per deterministic reference)" if 0 < len(seeded) < len(present) else ""
@@ -318,7 +317,7 @@ def _budget_section(results: Results, infos: Mapping[str, FigureInfo]) -> list[s
         elif name in ("F2", "F6", figure_id("F2", PAPER_REGIME)):
             status = "complete"
         elif ok and len(required_seeded) < len(seeded):
-            fewer = sum(1 for k in keys if k not in required and 0 < len(results.get(k)) < need)
+            fewer = sum(1 for k, c in by_key.items() if k not in required and c < need)
             status = "meets the requirement" + (
                 f" (its required runs; {fewer} exploratory variant(s) with fewer seeds)" if fewer else ""
             )
