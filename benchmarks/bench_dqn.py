@@ -7,7 +7,8 @@ the timed steps all train. SB3's DQN ignores the masks but reads ``"obs"`` throu
 costs: masked ε-greedy selection, a numpy ring buffer, the masked Bellman target, one Adam step.
 All three use Adam's fused kernel (MaskedDQNPolicy's default), so the ratios measure the libraries'
 own overhead; a fourth row, MaskedSharedDQN with PyTorch's default Adam, shows what the fused
-kernel saves (not a goal).
+kernel saves, and a fifth, MaskedSharedDQN with SB3's ``DictReplayBuffer``, what its default
+``LeanDictReplayBuffer`` saves (neither a goal).
 
 Ratios come from ONE run: the learners take turns in rounds (A B C A B C ...) and each one's time is
 summed over its rounds, so a change in machine load hits all three alike.
@@ -37,6 +38,7 @@ import gymnasium as gym
 import numpy as np
 import torch as th
 from stable_baselines3 import DQN
+from stable_baselines3.common.buffers import DictReplayBuffer
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import DummyVecEnv
 from torch import nn
@@ -63,6 +65,7 @@ PAPER = {  # MODEL.md §10, except learning_starts (small so the timed part trai
 }
 GOALS = {"SB3 DQN (masks ignored)": 0.9, "raw torch loop": 0.8}
 UNFUSED = "MaskedSharedDQN, unfused Adam"  # PyTorch's default Adam: what the fused default saves
+SB3_BUFFER = "MaskedSharedDQN, SB3's buffer"  # SB3's DictReplayBuffer: what LeanDictReplayBuffer saves
 VEC_ENVS = (1, 4, 8)
 VEC_GOAL = 2.0
 
@@ -152,6 +155,9 @@ def make_learners(total_steps: int) -> dict[str, Any]:
         "SB3 DQN (masks ignored)": DQN("MultiInputPolicy", gym.make(ENV_ID), **fused),
         "raw torch loop": RawMaskedDQN(gym.make(ENV_ID), total_steps),
         UNFUSED: MaskedSharedDQN("MaskedDQNPolicy", gym.make(ENV_ID), loss="mse", **unfused),
+        SB3_BUFFER: MaskedSharedDQN(
+            "MaskedDQNPolicy", gym.make(ENV_ID), loss="mse", replay_buffer_class=DictReplayBuffer, **common
+        ),
     }
 
 
@@ -262,6 +268,8 @@ def main() -> None:
         print(f"ratio MaskedSharedDQN ÷ {name:24s} = {ratio:5.2f}   (goal ≥ {goal})  {verdict}")
     print(f"fused Adam (the policy's default): {rate['MaskedSharedDQN'] / rate[UNFUSED]:.2f} × the steps/s "
           "of PyTorch's default Adam")  # fmt: skip
+    print(f"LeanDictReplayBuffer (the default): {rate['MaskedSharedDQN'] / rate[SB3_BUFFER]:.2f} × the "
+          "steps/s with SB3's DictReplayBuffer")  # fmt: skip
     if args.vec_steps:
         vec_throughput(args.vec_steps, args.rounds)
     if missed or args.profile:

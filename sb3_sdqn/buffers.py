@@ -41,7 +41,36 @@ def check_agent_key(observation_space: spaces.Space, agent_key: str) -> int:
     return int(sub.n)
 
 
-class AgentReplayBuffer(DictReplayBuffer):
+class LeanDictReplayBuffer(DictReplayBuffer):
+    """SB3's ``DictReplayBuffer`` with a one-env ``_get_samples`` that gathers each array once.
+
+    Why: SB3 indexes every array with a drawn env index per sample and then copies the gathered
+    rows again into a tensor (``th.tensor``), about 180 µs per batch of 128 here against 60 µs for
+    one gather; with one env (the paper's setting) every row is env 0, and a fresh gather needs no
+    second copy. The samples are identical, and so is the global NumPy RNG: with one env SB3's
+    ``randint(0, 1)`` draws nothing. Several envs or a ``VecNormalize`` env take SB3's path.
+    """
+
+    def _get_samples(  # type: ignore[override]
+        self, batch_inds: np.ndarray, env: VecNormalize | None = None
+    ) -> DictReplayBufferSamples:
+        if self.n_envs != 1 or env is not None:
+            return super()._get_samples(batch_inds, env)
+
+        def gather(array: np.ndarray) -> th.Tensor:  # rows of env 0, as a tensor on self.device
+            return th.as_tensor(array[batch_inds, 0], device=self.device)
+
+        dones = self.dones[batch_inds, 0] * (1 - self.timeouts[batch_inds, 0])  # a timeout is not an end
+        return DictReplayBufferSamples(
+            observations={key: gather(obs) for key, obs in self.observations.items()},
+            actions=gather(self.actions),
+            next_observations={key: gather(obs) for key, obs in self.next_observations.items()},
+            dones=th.as_tensor(dones.reshape(-1, 1), device=self.device),
+            rewards=th.as_tensor(self.rewards[batch_inds, 0].reshape(-1, 1), device=self.device),
+        )
+
+
+class AgentReplayBuffer(LeanDictReplayBuffer):
     """One agent's buffer: a one-env ``DictReplayBuffer`` that also stores each transition's discount.
 
     ``sample`` returns ``discounts`` (``[batch, 1]``, γ^m for a transition spanning m turns).
@@ -333,3 +362,4 @@ class PerAgentReplayBuffer(DictReplayBuffer):
 
 # On the safe loader's allow-list; zips saved before the move name sb3_sdqn.independent.
 register_safe(buffers=(PerAgentReplayBuffer,), former_modules=("sb3_sdqn.independent",))
+register_safe(buffers=(LeanDictReplayBuffer,))

@@ -30,7 +30,7 @@ from stable_baselines3.common.type_aliases import (
 )
 from torch.nn import functional
 
-from sb3_sdqn.buffers import PerAgentReplayBuffer, check_agent_key
+from sb3_sdqn.buffers import LeanDictReplayBuffer, PerAgentReplayBuffer, check_agent_key
 from sb3_sdqn.masking import as_bool_mask, masked_argmax, masked_max, sample_valid
 from sb3_sdqn.policies import MASK_KEY, MaskedDQNPolicy, observation_mask
 from sb3_sdqn.registry import register_safe
@@ -122,7 +122,8 @@ class MaskedSharedDQN(DQN):
         super().__init__(policy, env, *args, **kwargs)
 
     def _setup_model(self) -> None:
-        """Why: reject what SB3 cannot do with Dict observations with a clear message (SB3 asserts)."""
+        """Why: reject what SB3 cannot do with Dict observations with a clear message (SB3 asserts);
+        and default to :class:`sb3_sdqn.buffers.LeanDictReplayBuffer` (SB3's samples, gathered once)."""
         if self.optimize_memory_usage:
             raise ValueError(
                 "optimize_memory_usage=True: SB3's DictReplayBuffer does not support it; use False"
@@ -145,6 +146,8 @@ class MaskedSharedDQN(DQN):
             )
         if self.bootstrap == "own_turn":
             self._use_own_turn_buffer(shared=True)
+        elif self.replay_buffer_class is None:  # SB3 would pick DictReplayBuffer: the same samples, faster
+            self.replay_buffer_class = LeanDictReplayBuffer
         apply_num_threads(self.num_threads, self.device)
         super()._setup_model()
         # SB3 stores train_freq only pickled; this JSON copy lets load(safe=True) restore it.
@@ -271,17 +274,20 @@ class MaskedSharedDQN(DQN):
         return LOSSES[self.loss](current_q, self._masked_target(replay_data))
 
     def train(self, gradient_steps: int, batch_size: int = 100) -> None:
-        """Why: SB3's ``DQN.train`` uses an unmasked target and a fixed Huber loss; else the same."""
+        """Why: SB3's ``DQN.train`` uses an unmasked target and a fixed Huber loss; else the same (it
+        clips the gradients of the optimizer's parameters, the online network, as SB3 in effect does)."""
         self.policy.set_training_mode(True)
         self._update_learning_rate(self.policy.optimizer)
         losses = []
+        # the optimizer's parameters: SB3 clips policy.parameters(), which walks the target network too
+        trained = [p for group in self.policy.optimizer.param_groups for p in group["params"]]
         for _ in range(gradient_steps):
             replay_data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
             loss = self._td_loss(replay_data)
             losses.append(loss.item())
             self.policy.optimizer.zero_grad()
             loss.backward()
-            th.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
+            th.nn.utils.clip_grad_norm_(trained, self.max_grad_norm)
             self.policy.optimizer.step()
         self._n_updates += gradient_steps
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")

@@ -250,12 +250,20 @@ class MaskedDQNPolicy(DQNPolicy):
 
         Why: SB3 calls it two or three times per env step (collection, ``train``) and each call walks
         every module through ``nn.Module.__setattr__`` (~20 µs, a tenth of a trained step of the paper's
-        network). The record is cleared by :meth:`train` (so ``policy.train()``/``eval()`` stay exact);
-        a sub-network switched on its own bypasses it: switch through the policy.
+        network); a switch that is needed sets the same flags directly. The record is cleared by
+        :meth:`train` (so ``policy.train()``/``eval()`` stay exact); a sub-network switched on its own
+        bypasses it: switch through the policy.
         """
         if mode == getattr(self, "_training_mode_set", None):
             return
-        super().set_training_mode(mode)
+        modules = list(self.q_net.modules())
+        if all(type(module).train is nn.Module.train for module in modules):
+            # what SB3's walk sets (the policy's and the online network's flags), without its
+            # recursive nn.Module.__setattr__ calls; a module with its own train() gets SB3's walk
+            for module in (self, *modules):
+                object.__setattr__(module, "training", mode)
+        else:
+            super().set_training_mode(mode)
         self._training_mode_set = mode
 
     def train(self, mode: bool = True) -> MaskedDQNPolicy:

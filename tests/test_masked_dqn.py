@@ -420,6 +420,35 @@ def test_training_mode_record_skips_repeats_and_policy_train_clears_it():
     assert all(m.training for m in policy.q_net.modules())  # (the target keeps train()'s mode, as in SB3)
 
 
+def test_training_mode_switch_sets_the_flags_sb3s_walk_sets():
+    """The direct flag setting leaves every module (policy, online, target) as SB3's walk does."""
+    from stable_baselines3.dqn.policies import DQNPolicy
+
+    ours = MaskedSharedDQN("MaskedDQNPolicy", make_toy_env(), policy_kwargs=SMALL, device="cpu").policy
+    sb3 = MaskedSharedDQN("MaskedDQNPolicy", make_toy_env(), policy_kwargs=SMALL, device="cpu").policy
+    for mode in (False, True, False):
+        ours.set_training_mode(mode)
+        DQNPolicy.set_training_mode(sb3, mode)
+        assert [m.training for m in ours.modules()] == [m.training for m in sb3.modules()]
+    assert not ours.q_net.training and ours.q_net_target.training is sb3.q_net_target.training
+
+
+def test_training_mode_switch_calls_a_modules_own_train():
+    """A module that overrides train() (e.g. to freeze a part) is switched through it, as by SB3."""
+    calls = []
+
+    class Tracked(th.nn.Identity):
+        def train(self, mode: bool = True):
+            calls.append(mode)
+            return super().train(mode)
+
+    policy = MaskedSharedDQN("MaskedDQNPolicy", make_toy_env(), policy_kwargs=SMALL, device="cpu").policy
+    policy.q_net.q_net.append(Tracked())
+    policy.set_training_mode(False)
+    policy.set_training_mode(True)
+    assert calls == [False, True]
+
+
 def test_q_network_preprocesses_only_the_keys_its_extractor_reads():
     model = MaskedSharedDQN("MaskedDQNPolicy", make_toy_env(), policy_kwargs=SMALL, device="cpu")
     q_net = model.policy.q_net
