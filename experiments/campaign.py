@@ -51,6 +51,7 @@ import importlib.util
 import json
 import os
 import platform
+import shutil
 import signal
 import socket
 import sys
@@ -63,7 +64,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
 
-from experiments.launch import make_spec_json, train_command
+from experiments.launch import make_spec_json, run_env_kwargs, run_scenario, train_command
 from experiments.registry import (
     DIAGNOSTIC_SEEDS,
     ENV_ID,
@@ -97,6 +98,7 @@ from experiments.results import (
     remove_outputs,
     worker_log_tail,
     write_eval_curve,
+    write_meta,
     write_outage,
     write_spec,
     write_trace,
@@ -339,11 +341,76 @@ class Outcome:
 
 def _check_budget(folder: Path, budget: Budget) -> None:
     meta = read_meta(folder)
-    if meta.get("budget") != budget.as_dict():
+    # A field Budget gained after the run was made (e.g. eval_set) had its default then.
+    defaults = {f.name: f.default for f in dataclasses.fields(Budget) if f.default is not dataclasses.MISSING}
+    recorded = {**defaults, **meta["budget"]} if isinstance(meta.get("budget"), dict) else None
+    if recorded != budget.as_dict():
         raise SystemExit(
             f"{folder} was done with budget {meta.get('budget', {}).get('name')!r}, not {budget.name!r}: "
             "use another --results folder for another budget (results of two budgets never mix)"
         )
+
+
+def scenario_changes(run: Run, budget: Budget, results: Path) -> dict[str, tuple[Any, Any]]:
+    """The scenario fields a done run was made with that the code now resolves otherwise: ``{field:
+    (recorded, now)}``; empty when they agree, or when the run recorded no scenario (made before runs
+    recorded one: see ``--record-scenario``). A field only one side has is not compared (a new field's
+    default keeps the old behaviour; a removed one no longer exists)."""
+    recorded = read_meta(run.folder(results)).get("scenario")
+    if recorded is None:
+        return {}
+    now = run_scenario(run_env_kwargs(run.spec, budget, run.seed))
+    return {k: (recorded[k], now[k]) for k in sorted(recorded.keys() & now.keys()) if recorded[k] != now[k]}
+
+
+def _done_runs(
+    runs: Sequence[Run], budget: Budget, results: Path
+) -> tuple[set[Path], dict[str, tuple[Run, dict[str, tuple[Any, Any]]]]]:
+    """The folders of the done runs, and the stale ones (by name: the run and its changes); SystemExit on
+    another budget (results of two budgets never mix)."""
+    finished, stale = set(), {}
+    for run in runs:
+        if is_done(run.folder(results)):
+            _check_budget(run.folder(results), budget)
+            changes = scenario_changes(run, budget, results)
+            if changes:
+                stale[run.name] = (run, changes)
+            else:
+                finished.add(run.folder(results))
+    return finished, stale
+
+
+def _stale_message(stale: Mapping[str, tuple[Run, Mapping[str, tuple[Any, Any]]]], results: Path) -> str:
+    run, changes = next(iter(stale.values()))
+    fields = ", ".join(f"{k} {old!r} → {new!r}" for k, (old, new) in changes.items())
+    return (
+        f"{len(stale)} done run(s) in {results} were made with another scenario than the code gives them "
+        f"now, e.g. {run.name}: {fields}. Their results are stale: pass --rerun-stale to redo them (each "
+        "folder is replaced when its run restarts), or move them out of the results folder"
+    )
+
+
+def record_scenarios(runs: Sequence[Run], budget: Budget, results: Path) -> int:
+    """Write the resolved scenario of its ``env_kwargs`` into every done run's ``meta.json`` that has none.
+
+    For runs made before runs recorded their scenario: it asserts they ran with today's defaults, so
+    use it before a default changes, never after (a YAML's ``env_kwargs`` changed since then still shows:
+    the run's own ``env_kwargs`` are resolved). Returns how many runs were written.
+    """
+    written = 0
+    for run in runs:
+        folder = run.folder(results)
+        if not is_done(folder):
+            continue
+        meta = read_meta(folder)
+        if "scenario" in meta:
+            continue
+        _check_budget(folder, budget)
+        meta["scenario"] = run_scenario(meta["env_kwargs"])  # the env it ran, with today's defaults
+        meta["scenario_recorded"] = "after the run (python -m experiments.campaign --record-scenario)"
+        write_meta(folder, meta)
+        written += 1
+    return written
 
 
 def _pool_init() -> None:
@@ -634,8 +701,13 @@ def run_campaign(
     progress: bool = False,
     backend: str | Backend = "local",
     address: str | None = None,
+    rerun_stale: bool = False,
 ) -> list[Outcome]:
     """Do every run not done yet, ``jobs`` at a time; log the call in ``<results>/campaign_log.jsonl``.
+
+    A done run whose recorded scenario differs from the one the code now resolves for it
+    (:func:`scenario_changes`, e.g. after a default changed) is stale: refused before anything starts
+    (``SystemExit`` naming it and the fields), or with ``rerun_stale`` redone, its folder replaced.
 
     Runs are claimed one at a time, when a worker is free (a queued run stays free for other
     processes). Workers are long-lived processes (spawned, one torch thread each): a run's imports and
@@ -660,11 +732,9 @@ def run_campaign(
     if isinstance(backend, str):
         check_backend(backend, address)  # before any file is written
     results = results.resolve()
-    finished = set()
-    for run in runs:  # before anything starts: results of two budgets never mix
-        if is_done(run.folder(results)):
-            _check_budget(run.folder(results), budget)
-            finished.add(run.folder(results))
+    finished, stale = _done_runs(runs, budget, results)  # before anything starts
+    if stale and not rerun_stale:
+        raise SystemExit(_stale_message(stale, results))
     # Inherited by the spawned workers (a Ray task sets them itself): WORKER_ENV, and sb3_sdqn.train's
     # traceback on a failure (in worker.log) instead of a one-line summary.
     os.environ.update(WORKER_ENV)
@@ -696,6 +766,8 @@ def run_campaign(
             while pending and len(in_flight) < jobs:
                 run = pending.pop(0)
                 try:
+                    if run.name in stale:  # its old results go only now, when it is redone
+                        shutil.rmtree(run.folder(results))
                     folder = _start(run, budget, results, force, keep_checkpoints)
                 except Exception as exc:  # e.g. an invalid config: this run fails, the campaign goes on
                     report(Outcome(run, "failed", 0.0, f"{type(exc).__name__}: {exc}"))
@@ -767,6 +839,17 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--keep-checkpoints", action="store_true", help="keep every checkpoint zip")
     parser.add_argument("--list", action="store_true", help="print the runs and their state, run nothing")
     parser.add_argument(
+        "--rerun-stale",
+        action="store_true",
+        help="redo done runs made with another scenario than the code now gives them (default: refuse)",
+    )
+    parser.add_argument(
+        "--record-scenario",
+        action="store_true",
+        help="write today's resolved scenario into done runs that recorded none (made before runs "
+        "recorded one), run nothing; only while the defaults are those they ran with",
+    )
+    parser.add_argument(
         "--no-progress", action="store_true", help="no progress bar (runs done, ETA) on stderr"
     )
     parser.add_argument("--worker", type=Path, default=None, help=argparse.SUPPRESS)
@@ -808,7 +891,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         for run in runs:
             folder = run.folder(args.results)
             state = "done" if is_done(folder) else "locked" if is_locked(folder) else "todo"
+            if state == "done" and scenario_changes(run, budget, args.results):
+                state = "stale"
             print(f"{state:6} {run.name}")
+        return 0
+    if args.record_scenario:
+        written = record_scenarios(runs, budget, args.results)
+        print(f"campaign: recorded the scenario of {written} done run(s) that had none", flush=True)
         return 0
     print(
         f"campaign: {len(runs)} runs, budget {budget.name} ({budget.episodes} episodes, evaluation every "
@@ -825,6 +914,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         not args.no_progress,
         args.backend,
         args.address,
+        args.rerun_stale,
     )
     counts = {s: sum(o.status == s for o in outcomes) for s in ("done", "skipped", "locked", "failed")}
     print("campaign: " + ", ".join(f"{n} {s}" for s, n in counts.items()), flush=True)

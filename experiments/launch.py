@@ -55,6 +55,21 @@ def run_env_kwargs(spec: RunSpec, budget: Budget, seed: int | None = None) -> di
     return merge_env_kwargs(base, budget.env_kwargs, variant_env_kwargs(spec, seed))
 
 
+def run_scenario(env_kwargs: Mapping[str, Any]) -> dict[str, Any]:
+    """Every field of the run's resolved ``ScenarioConfig`` (defaults filled in), as JSON values.
+
+    Recorded in ``spec.json``/``meta.json``: a run's ``env_kwargs`` name only what it overrides, so a
+    later change of a default would leave its results stale unseen (the campaign compares the two).
+    """
+    import dataclasses
+    import json
+
+    from envs.uav_noma.config import ScenarioConfig
+
+    fields = dataclasses.asdict(ScenarioConfig.from_mapping(env_kwargs))
+    return json.loads(json.dumps(fields))  # tuples as lists: what meta.json reads back
+
+
 def turns_per_episode(env_kwargs: Mapping[str, Any]) -> int:
     """T/Δt time steps × U turns (MODEL.md §2)."""
     from envs.uav_noma.config import ScenarioConfig
@@ -117,6 +132,7 @@ def make_spec_json(run: Run, budget: Budget, results: Path) -> dict[str, Any]:
         "regime": spec.regime,
         "params": dict(spec.params),
         "env_kwargs": env_kwargs,
+        "scenario": run_scenario(env_kwargs),
         "eval_points": spec.eval_points,
         "record_f2": spec.record_f2,
         "budget": budget.as_dict(),

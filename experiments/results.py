@@ -166,9 +166,13 @@ def is_locked(folder: Path) -> bool:
     return (folder / LOCK).exists()
 
 
+def write_meta(folder: Path, meta: Mapping[str, Any]) -> None:
+    write_atomic(folder / META, json.dumps(meta, indent=2, default=str))
+
+
 def mark_done(folder: Path, meta: Mapping[str, Any]) -> None:
     """Write ``meta.json``, then the ``DONE`` marker last (both atomically)."""
-    write_atomic(folder / META, json.dumps(meta, indent=2, default=str))
+    write_meta(folder, meta)
     write_atomic(folder / DONE, f"{time.strftime('%Y-%m-%dT%H:%M:%S')}\n")
 
 

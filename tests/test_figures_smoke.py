@@ -16,6 +16,7 @@ import socket
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -209,6 +210,77 @@ def test_other_budget_in_the_same_folder_is_refused(smoke: dict) -> None:
     runs = campaign.select_runs(["F6"], registry.PAPER, 1, 1)
     with pytest.raises(SystemExit, match="budget"):
         campaign.run_campaign(runs, registry.PAPER, smoke["results"], jobs=1)
+
+
+def _greedy_run_copy(smoke: dict, tmp_path: Path) -> tuple[Run, Path]:
+    """F5/greedy/seed0 of the smoke (evaluation only: seconds to redo), copied to a results folder."""
+    import shutil
+
+    (run,) = campaign.select_runs(["F5"], SMOKE, 1, 1, ["greedy"])
+    copy = tmp_path / "results"
+    shutil.copytree(run.folder(smoke["results"]), run.folder(copy))
+    return run, copy
+
+
+def _edit_meta(folder: Path, edit: Callable[[dict], object]) -> None:
+    meta = json.loads((folder / results.META).read_text())
+    edit(meta)
+    results.write_meta(folder, meta)
+
+
+def test_runs_record_their_resolved_scenario(smoke: dict) -> None:
+    """spec.json and meta.json hold every ScenarioConfig field the run resolved, defaults included."""
+    (run,) = campaign.select_runs(["F1"], SMOKE, 1, 1, ["sdqn"])
+    folder = run.folder(smoke["results"])
+    spec, meta = (json.loads((folder / name).read_text()) for name in (results.SPEC, results.META))
+    assert set(spec["scenario"]) == set(ScenarioConfig.field_names())
+    assert meta["scenario"] == spec["scenario"] == launch.run_scenario(spec["env_kwargs"])
+    assert spec["scenario"]["user_start_radius_m"] == ScenarioConfig().user_start_radius_m  # a default
+
+
+def test_a_run_made_with_another_default_is_stale(smoke: dict, tmp_path: Path) -> None:
+    """A changed default (simulated: the recorded value edited) is refused, listed, then redone on demand."""
+    run, copy = _greedy_run_copy(smoke, tmp_path)
+    folder = run.folder(copy)
+    now = launch.run_scenario(launch.run_env_kwargs(run.spec, SMOKE, run.seed))["user_start_radius_m"]
+    _edit_meta(folder, lambda meta: meta["scenario"].update(user_start_radius_m=42.0))
+    before = sorted(p.name for p in folder.iterdir())
+    with pytest.raises(SystemExit, match=rf"F5/greedy/seed0: user_start_radius_m 42.0 → {now!r}"):
+        campaign.run_campaign([run], SMOKE, copy, jobs=1)
+    assert sorted(p.name for p in folder.iterdir()) == before and is_done(folder)  # nothing touched
+    args = ["--budget", "smoke", "--only", "F5", "--variants", "greedy", "--seeds", "1", "--list"]
+    listed = subprocess.run(
+        [sys.executable, "-m", "experiments.campaign", *args, "--results", str(copy)],
+        cwd=ROOT, env=_env(), capture_output=True, text=True, timeout=120, check=True,
+    )  # fmt: skip
+    assert "stale  F5/greedy/seed0" in listed.stdout
+    (outcome,) = campaign.run_campaign([run], SMOKE, copy, jobs=1, rerun_stale=True)
+    assert outcome.status == "done" and campaign.scenario_changes(run, SMOKE, copy) == {}
+    assert json.loads((folder / results.META).read_text())["scenario"]["user_start_radius_m"] == now
+
+
+def test_a_run_recorded_before_a_budget_field_existed_counts_as_its_default(
+    smoke: dict, tmp_path: Path
+) -> None:
+    """Runs made before Budget had eval_set are evaluation-set runs: skipped as done, not refused."""
+    run, copy = _greedy_run_copy(smoke, tmp_path)
+    _edit_meta(run.folder(copy), lambda meta: meta["budget"].pop("eval_set"))
+    (outcome,) = campaign.run_campaign([run], SMOKE, copy, jobs=1)
+    assert outcome.status == "skipped"
+
+
+def test_record_scenario_fills_only_runs_that_recorded_none(smoke: dict, tmp_path: Path) -> None:
+    run, copy = _greedy_run_copy(smoke, tmp_path)
+    folder = run.folder(copy)
+    _edit_meta(folder, lambda meta: meta.pop("scenario"))
+    assert campaign.scenario_changes(run, SMOKE, copy) == {}  # unrecorded: not stale, but unguarded
+    assert campaign.record_scenarios([run], SMOKE, copy) == 1
+    meta = json.loads((folder / results.META).read_text())
+    assert (
+        meta["scenario"] == launch.run_scenario(meta["env_kwargs"])
+        and "record-scenario" in meta["scenario_recorded"]
+    )
+    assert campaign.record_scenarios([run], SMOKE, copy) == 0  # a recorded scenario is never rewritten
 
 
 # ---------------------------------------------------------------------- statistics
