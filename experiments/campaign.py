@@ -148,6 +148,12 @@ def select_runs(
             raise ValueError(
                 f"variants {sorted(unknown)} are invalid: expected some of {[s.variant for s in RUNS]}"
             )
+        absent = wanted - {s.variant for s in specs}
+        if absent:  # e.g. "circular" with F5_paper, whose variant is "circular@paper"
+            raise ValueError(
+                f"variants {sorted(absent)} are not run by figures {figures}: "
+                f"expected some of {sorted({s.variant for s in specs})}"
+            )
         specs = [s for s in specs if s.variant in wanted]
     runs = [Run(spec, seed) for spec in specs for seed in seeds_of(spec, n_seeds, n_f4_seeds)]
     return sorted(runs, key=lambda run: run.seed)  # stable: table order within a seed

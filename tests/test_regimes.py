@@ -207,3 +207,11 @@ def test_report_without_any_run_says_not_run_yet(tmp_path: Path) -> None:
     for name in ("T1", "T1_paper"):
         table = (docs / "figures" / f"{name}.csv").read_text()
         assert "holds" not in table and "inconclusive" not in table and table.count("not run yet") >= 12
+
+
+def test_a_variant_the_figures_do_not_run_is_refused_by_name() -> None:
+    """``--only F5_paper --variants circular`` would select nothing: its variant is ``circular@paper``."""
+    with pytest.raises(ValueError, match=r"variants \['circular'\] are not run by figures \['F5_paper'\]"):
+        campaign.select_runs(["F5_paper"], PAPER, 5, 3, ["circular"])
+    (run,) = campaign.select_runs(["F5_paper"], PAPER, 1, 1, ["circular@paper"])
+    assert run.spec.key == "F5/circular@paper"
