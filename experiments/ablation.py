@@ -48,8 +48,12 @@ from envs.uav_noma.reward import candidate_rates_bps, candidate_rewards
 from experiments import stats
 from experiments.evaluation import EVAL_SEEDS, evaluate, load_model
 from experiments.launch import zoo_env_kwargs
-from experiments.registry import SDQN_BANDIT
-from experiments.results import read_spec, write_csv
+from experiments.registry import GENERALIZATION_REGIME_ENV, SDQN_BANDIT
+from experiments.results import played_env_kwargs, read_spec, write_csv
+
+DIAGNOSTIC_ENV = dict(GENERALIZATION_REGIME_ENV)
+"""The env of the diagnostics here: the generalization regime's (users start on the CCC), the one their
+tables in docs/ were measured on."""
 
 SDQN_PLUS_BLOCKS = [[7, 1], [7, 3], [7, 9], [7, 9], [7, 9]]
 """Moves × gears per cluster-size block (zoo_configs/sdqn_plus.yml's ``action_blocks``)."""
@@ -104,7 +108,7 @@ def run(n_episodes: int = len(EVAL_SEEDS)) -> list[dict[str, Any]]:
         def build(envs: list, r: dict = restriction) -> RestrictedGreedy:
             return RestrictedGreedy(types.SimpleNamespace(envs=envs), 0, **r)
 
-        est = stats.mean_ci(evaluate(build, {}, n_episodes=n_episodes).throughput_mb)
+        est = stats.mean_ci(evaluate(build, DIAGNOSTIC_ENV, n_episodes=n_episodes).throughput_mb)
         rows.append({"policy": label, "mean_mb": est.value, "ci_low_mb": est.low, "ci_high_mb": est.high})
     return rows
 
@@ -120,7 +124,7 @@ def reward_signal_to_noise(
 
     :return: one row per sampled turn: ``signal_bps``, ``noise_bps``, ``ratio``.
     """
-    env = gym.make("UAVNoma-v0")
+    env = gym.make("UAVNoma-v0", **DIAGNOSTIC_ENV)
     sim, rng, rows = env.unwrapped.sim, np.random.default_rng(seed), []
     table = sim.table
     for episode_seed in EVAL_SEEDS[:n_episodes]:
@@ -198,6 +202,7 @@ def q_ranking(
 
 
 REGRESSION_ENV = {
+    **DIAGNOSTIC_ENV,
     "fading": False,
     "observe_user_offsets": True,
     "user_offset_scale_m": 50.0,
@@ -371,7 +376,7 @@ def move_gear_decomposition(run: Path, n_eval: int = 10) -> list[dict[str, Any]]
         with torch.no_grad():
             return model.q_net(model.policy.obs_to_tensor(observation)[0]).numpy()
 
-    return [{"run": str(run), **row} for row in _decomposition(q_values, spec["env_kwargs"], n_eval)]
+    return [{"run": str(run), **row} for row in _decomposition(q_values, played_env_kwargs(run), n_eval)]
 
 
 def move_scores(table: Any, valid: np.ndarray, values: np.ndarray) -> np.ndarray:
@@ -400,7 +405,7 @@ def move_ranking(run: Path, n_eval: int = 2) -> dict[str, Any]:
     spec = read_spec(run)
     (final,) = run.glob("logs/*/*/UAVNoma-v0.zip")
     model = load_model(final, spec["algo"])
-    env = gym.make("UAVNoma-v0", **spec["env_kwargs"])
+    env = gym.make("UAVNoma-v0", **played_env_kwargs(run))
     sim, turns, altitude = env.unwrapped.sim, [], []
     for episode_seed in VALIDATION_SEEDS[:n_eval]:
         obs, _ = env.reset(seed=episode_seed)
@@ -514,7 +519,7 @@ def main() -> None:
 
         spec = read_spec(args.q_run)
         env_kwargs = merge_env_kwargs(
-            zoo_env_kwargs(spec["algo"]), spec["budget"]["env_kwargs"], spec["env_kwargs"]
+            zoo_env_kwargs(spec["algo"]), spec["budget"]["env_kwargs"], played_env_kwargs(args.q_run)
         )
         (final,) = args.q_run.glob("logs/*/*/UAVNoma-v0.zip")
         ranks = q_ranking(load_model(final, spec["algo"]), env_kwargs)

@@ -419,6 +419,43 @@ def record_scenarios(runs: Sequence[Run], budget: Budget, results: Path) -> int:
     return written
 
 
+COMMAND_KEYS = ("env_kwargs", "train", "train_argv", "train_command")
+"""What :func:`refresh_commands` rewrites in a done run's ``spec.json``: its env and how to train it."""
+
+
+def refresh_commands(runs: Sequence[Run], budget: Budget, results: Path) -> int:
+    """Give every done run whose scenario is today's the training command that reproduces it today.
+
+    Why: a default that changed under a pin (the generalization regime's start, MODEL.md §13.2) leaves
+    the scenario as it was, but the stored command, which names only overrides, would now train another.
+    Only the keys of :data:`COMMAND_KEYS` in ``spec.json`` change (the report prints its command; the
+    worker is done with it); a stale run is refused (rerun it instead), one without a recorded scenario
+    skipped. Returns how many runs were written.
+    """
+    written = 0
+    for run in runs:
+        folder = run.folder(results)
+        if not is_done(folder) or "scenario" not in read_meta(folder):
+            continue
+        _check_budget(folder, budget)
+        changes = scenario_changes(run, budget, results)
+        if changes:
+            raise SystemExit(_stale_message({run.name: (run, changes)}, results))
+        spec, today = read_spec(folder), make_spec_json(run, budget, results)
+        if spec.get("env_kwargs") == today["env_kwargs"] and _argv_here(spec) == _argv_here(today):
+            continue
+        spec.update({k: today[k] for k in COMMAND_KEYS if k in today})
+        write_spec(folder, spec)
+        written += 1
+    return written
+
+
+def _argv_here(spec: Mapping[str, Any]) -> list[str]:
+    """A spec's training argv without its log folder (which names the machine that ran it)."""
+    argv = list(spec.get("train_argv", []))
+    return argv[: argv.index("-f")] + argv[argv.index("-f") + 2 :] if "-f" in argv else argv
+
+
 def _pool_init() -> None:
     os.chdir(ROOT)  # conf-file paths are relative to the repository, as in `make train`
 
@@ -856,6 +893,12 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         "recorded one), run nothing; only while the defaults are those they ran with",
     )
     parser.add_argument(
+        "--refresh-commands",
+        action="store_true",
+        help="give done runs whose scenario is today's the training command that reproduces it today "
+        "(after a default changed under a pin), run nothing",
+    )
+    parser.add_argument(
         "--no-progress", action="store_true", help="no progress bar (runs done, ETA) on stderr"
     )
     parser.add_argument("--worker", type=Path, default=None, help=argparse.SUPPRESS)
@@ -904,6 +947,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.record_scenario:
         written = record_scenarios(runs, budget, args.results)
         print(f"campaign: recorded the scenario of {written} done run(s) that had none", flush=True)
+        return 0
+    if args.refresh_commands:
+        written = refresh_commands(runs, budget, args.results)
+        print(f"campaign: gave {written} done run(s) today's command for their scenario", flush=True)
         return 0
     print(
         f"campaign: {len(runs)} runs, budget {budget.name} ({budget.episodes} episodes, evaluation every "

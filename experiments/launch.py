@@ -34,12 +34,8 @@ def variant_env_kwargs(spec: RunSpec, seed: int | None) -> dict[str, Any]:
     A paper-regime run adds ``scenario_seed`` (:func:`experiments.registry.regime_env_kwargs`), so it
     needs its seed; a generalization-regime run's overrides do not depend on it.
     """
-    if seed is None:
-        if spec.regime != GENERALIZATION:
-            raise ValueError(
-                f"seed=None is invalid for {spec.key} (regime {spec.regime!r}): expected its seed"
-            )
-        return dict(spec.env_kwargs)
+    if seed is None and spec.regime != GENERALIZATION:
+        raise ValueError(f"seed=None is invalid for {spec.key} (regime {spec.regime!r}): expected its seed")
     return spec.seed_env_kwargs(seed)
 
 

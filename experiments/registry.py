@@ -85,7 +85,8 @@ REGIME_TEXT = {
     f"users start as the paper's, in three pairs {PAPER_USER_START_RADIUS_M:g} m from the CCC "
     f"(user_start_radius_m = {PAPER_USER_START_RADIUS_M:g}), so the first interval serves 2 users per UAV",
     GENERALIZATION: "destinations redrawn every episode; each evaluation episode on a map of its own, never "
-    "trained on",
+    "trained on; every user starts on the CCC (user_start_radius_m = 0, the default when these runs were "
+    "made), so the first interval serves cluster sizes (0, 2, 4)",
 }
 """What each regime fixes and what it draws, for captions and the report."""
 REGIME_FIGURES = ("F1", "F2", "F3", "F5", "T1")
@@ -103,14 +104,25 @@ PAPER_REGIME_ENV = {"user_start_radius_m": PAPER_USER_START_RADIUS_M}
 """What the paper regime sets besides its scenario: the paper's start (MODEL.md §3.3, §13.2).
 
 Why in the regime, not only in the default: the paper regime is the authors' set-up, and theirs serves
-"2 users each" in the first 60 s. The default (generalization regime) keeps users on the CCC until its
-results are regenerated; a paper-regime result run now then stays valid when the default changes."""
+"2 users each" in the first 60 s, whatever a later default becomes."""
+GENERALIZATION_REGIME_ENV = {"user_start_radius_m": 0.0}
+"""The start the generalization regime's results were measured with: every user on the CCC (MODEL.md
+§3.3), the default until 2026-12-22, when it became the paper's (:data:`PAPER_USER_START_RADIUS_M`).
+
+Why pinned: its ~240 committed runs (~20 CPU-hours) then keep their scenario, so none is stale and
+every row says what it measured. To regenerate them with the default start: drop the pin and run
+``python -m experiments.campaign --rerun-stale`` (MODEL.md §13.2)."""
 
 
-def regime_env_kwargs(regime: str, seed: int) -> dict[str, Any]:
-    """The env overrides of a regime for training seed ``seed`` (training and evaluation envs alike)."""
+def regime_env_kwargs(regime: str, seed: int | None) -> dict[str, Any]:
+    """The env overrides of a regime for training seed ``seed`` (training and evaluation envs alike).
+
+    The generalization regime's do not depend on the seed (``None`` allowed); the paper regime's do.
+    """
     _check_regime(regime)
-    return {"scenario_seed": scenario_seed(seed), **PAPER_REGIME_ENV} if regime == PAPER_REGIME else {}
+    if regime == PAPER_REGIME:
+        return {"scenario_seed": scenario_seed(seed), **PAPER_REGIME_ENV}
+    return dict(GENERALIZATION_REGIME_ENV)
 
 
 def _check_regime(regime: str) -> None:
@@ -224,9 +236,16 @@ class RunSpec:
     def key(self) -> str:
         return run_key(self.figure, self.variant)
 
-    def seed_env_kwargs(self, seed: int) -> dict[str, Any]:
-        """The variant's env overrides for training seed ``seed``: ``env_kwargs`` + the regime's."""
-        return {**self.env_kwargs, **regime_env_kwargs(self.regime, seed)}
+    def seed_env_kwargs(self, seed: int | None) -> dict[str, Any]:
+        """The variant's env overrides for training seed ``seed``: ``env_kwargs`` and the regime's.
+
+        The paper regime's win (its scenario is the regime); the generalization regime's pinned start
+        gives way to a variant's own.
+        """
+        regime = regime_env_kwargs(self.regime, seed)
+        if self.regime == GENERALIZATION:
+            return {**regime, **self.env_kwargs}
+        return {**self.env_kwargs, **regime}
 
 
 F4_SCENARIOS = ((3, 6), (4, 10))

@@ -198,9 +198,10 @@ def _regimes_paragraph(
     share = {r: _ci_text(_scheme(infos, SDQN, r), "share_of_greedy", share=True) for r in REGIMES}
     lines.append(
         "Why they can differ: the regimes differ in the scenario, and in where users start (the paper "
-        "regime's three pairs against the default's users on the CCC). In one fixed scenario a network "
-        "can tie good actions to its own position and the CSI, memorizing where its users drive; across "
-        "unseen maps the state of eq. 22, which holds no user geometry, cannot tell it where they go. "
+        "regime's three pairs against the generalization regime's users on the CCC). In one fixed "
+        "scenario a network can tie good actions to its own position and the CSI, memorizing where its "
+        "users drive; across unseen maps the state of eq. 22, which holds no user geometry, cannot tell "
+        "it where they go. "
         "Measured, SDQN's final throughput vs its untrained network (paired by seed): paper regime "
         f"{gain[PAPER_REGIME]}, generalization regime {gain[GENERALIZATION]}; its share of greedy's "
         f"throughput in the same regime: {share[PAPER_REGIME]} and {share[GENERALIZATION]} (the table "

@@ -90,6 +90,13 @@ def read_meta(folder: Path) -> dict[str, Any]:
     return json.loads((folder / META).read_text())
 
 
+def played_env_kwargs(folder: Path) -> dict[str, Any]:
+    """The env a done run played: its recorded scenario (every field, ``meta.json``), else its
+    ``env_kwargs``. Why not ``env_kwargs`` alone: they name only overrides, and a default may change."""
+    meta = read_meta(folder)
+    return dict(meta.get("scenario") or meta["env_kwargs"])
+
+
 def remove_outputs(folder: Path) -> None:
     """Delete the evaluation files of an earlier, unfinished attempt (a run restarts from scratch)."""
     for stale in (

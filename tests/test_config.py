@@ -77,8 +77,8 @@ def test_a_side_whose_centre_is_off_the_streets_fails_at_construction():
     """The users start at the CCC (area centre): 550 m lies inside a building block (pitch 100, width 20).
     With start groups round it (user_start_radius_m > 0) the starts are snapped to streets: allowed."""
     with pytest.raises(ValueError, match=r"area_size_m=1100\.0 .*lies on a street"):
-        ScenarioConfig(area_size_m=1100.0)
-    assert ScenarioConfig(area_size_m=1100.0, user_start_radius_m=150.0).area_size_m == 1100.0
+        ScenarioConfig(area_size_m=1100.0, user_start_radius_m=0.0)
+    assert ScenarioConfig(area_size_m=1100.0).area_size_m == 1100.0  # the default start: pairs round it
 
 
 @given(st.integers(min_value=40, max_value=500))
@@ -91,7 +91,7 @@ def test_the_ccc_check_agrees_with_the_street_raster(tens_of_m):
     from envs.uav_noma.mobility import make_street_map
 
     area = 10.0 * tens_of_m
-    fields = {"area_size_m": area, "uav_init_radius_m": 20.0}
+    fields = {"area_size_m": area, "uav_init_radius_m": 20.0, "user_start_radius_m": 0.0}  # users on the CCC
     on_street = (tens_of_m // 2) % 10 in (0, 1)
     if not on_street:
         with pytest.raises(ValueError, match="area_size_m"):

@@ -24,7 +24,8 @@ from sb3_sdqn import MaskedSharedDQN
 ROOT = Path(__file__).resolve().parents[1]
 N_UPDATES = 50
 LEARNING_STARTS = 64
-CONFIG = {"duration_s": 20.0, "recluster_interval_s": 5.0}  # 60 turns an episode, 4 re-clusterings
+# 60 turns an episode, 4 re-clusterings; users on the CCC (test_env_digest's losses were recorded so)
+CONFIG = {"duration_s": 20.0, "recluster_interval_s": 5.0, "user_start_radius_m": 0.0}
 
 
 def episode(seed: int, config: dict | None = None) -> dict[str, list]:

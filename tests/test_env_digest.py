@@ -5,7 +5,9 @@ of ``TURNS`` turns (resets included) under random valid actions of a fixed gener
 each: the default, options that take other code paths, and a large fleet. The training digest covers
 the TD losses of the first gradient steps of a seeded ``MaskedSharedDQN``. The expected values were
 recorded with the code before the speed work of issue 14 (commit fb2e978); a changed digest means a
-changed trajectory, i.e. a behaviour change, not a tolerance problem.
+changed trajectory, i.e. a behaviour change, not a tolerance problem. They were recorded while users
+started on the CCC by default, so every config but ``paper_start_scenario`` keeps that start
+(:data:`RECORDED_START`); ``default`` is the default scenario apart from it.
 """
 
 from __future__ import annotations
@@ -19,6 +21,8 @@ from envs.uav_noma.env import UAVNomaEnv
 
 TURNS = 2000
 SEED = 7
+RECORDED_START = {"user_start_radius_m": 0.0}
+"""The default start when the digests were recorded (now the paper's 150 m, MODEL.md §3.3)."""
 CONFIGS: dict[str, dict] = {
     "default": {},
     "paper_start_scenario": {"user_start_radius_m": 150.0, "scenario_seed": 3},
@@ -52,7 +56,7 @@ EXPECTED = {
 
 def trajectory_digest(config: dict, seed: int = SEED, turns: int = TURNS) -> str:
     """SHA-256 (hex) of every output of ``turns`` turns of random actions from a fixed generator."""
-    env = UAVNomaEnv(**config)
+    env = UAVNomaEnv(**{**RECORDED_START, **config})
     rng = np.random.default_rng(seed)
     sha = hashlib.sha256()
     obs, _ = env.reset(seed=seed)

@@ -1,5 +1,5 @@
 """The scenario (MODEL.md §3.3, §13): ``scenario_seed`` fixes map, debris and destinations in every env;
-``user_start_radius_m`` places the users round the CCC; the defaults keep today's episodes."""
+``user_start_radius_m`` places the users round the CCC, the paper's three pairs by default."""
 
 import re
 
@@ -135,22 +135,36 @@ def test_good_scenario_values_are_accepted():
 
 
 # ---------------------------------------------------------------------- where users start
-def test_default_users_start_on_the_ccc():
-    env = UAVNomaEnv()
+def test_users_start_on_the_ccc_with_radius_zero():
+    env = UAVNomaEnv(user_start_radius_m=0.0)
     _, info = env.reset(seed=0)
     np.testing.assert_array_equal(env.sim.user_xy_m, np.broadcast_to(env.cfg.ccc_xy_m, (6, 2)))
     assert sorted(info["cluster_sizes"].tolist()) == [0, 2, 4]  # K-means has one point to split
 
 
 @pytest.mark.parametrize("scenario_seed", [None, 0])
-def test_paper_user_start_serves_two_users_each_in_the_first_interval(scenario_seed):
+def test_the_default_scenario_serves_two_users_each_in_the_first_interval(scenario_seed):
     """The paper's Fig. 3 text: "during the first 60 secs ... 2 users each being served by all UAVs"."""
-    env = UAVNomaEnv(user_start_radius_m=PAPER_USER_START_RADIUS_M, scenario_seed=scenario_seed)
+    assert ScenarioConfig().user_start_radius_m == PAPER_USER_START_RADIUS_M
+    env = UAVNomaEnv(scenario_seed=scenario_seed)  # the default start
     for seed in [*range(20), *EVAL_SEEDS]:
         _, info = env.reset(seed=seed)
         assert info["cluster_sizes"].tolist() == [2, 2, 2], seed
         start = user_start_points(env.sim.street_map, env.cfg.ccc_xy_m, 6, 3, PAPER_USER_START_RADIUS_M)
         np.testing.assert_array_equal(env.sim.user_xy_m, start)
+
+
+def test_every_zoo_config_trains_with_the_paper_first_interval():
+    """What ``make train ALGO=...`` plays at t = 0 (the YAML's env_kwargs over the defaults): 2-2-2."""
+    import gymnasium as gym
+
+    from sb3_sdqn.zoo import config_path, read_config
+
+    for algo in ("sdqn", "sdqn_plus", "dqn", "maskppo"):
+        env_kwargs = read_config(config_path(algo), "UAVNoma-v0").get("env_kwargs") or {}
+        env = gym.make("UAVNoma-v0", **env_kwargs)
+        _, info = env.reset(seed=0)
+        assert info["cluster_sizes"].tolist() == [2, 2, 2], algo
 
 
 def test_users_leave_their_start_points_along_the_streets():
@@ -161,9 +175,10 @@ def test_users_leave_their_start_points_along_the_streets():
     assert np.all(np.linalg.norm(np.diff(track, axis=0), axis=-1) <= env.cfg.max_user_speed_mps + 1e-9)
 
 
-def test_default_episode_is_unchanged():
-    """Values recorded before user_start_radius_m and scenario_seed existed (seed 0, hover turns)."""
-    env = UAVNomaEnv()
+def test_the_users_on_the_ccc_episode_is_unchanged():
+    """Values recorded before user_start_radius_m and scenario_seed existed, when every user started on
+    the CCC (seed 0, hover turns): the generalization regime's runs play this start."""
+    env = UAVNomaEnv(user_start_radius_m=0.0)
     env.reset(seed=0)
     for _ in range(30):
         obs, _, _, _, info = env.step(int(np.flatnonzero(env.action_masks())[-1]))

@@ -139,8 +139,9 @@ def test_aec_env_is_the_gymnasium_env_turn_by_turn(variant):
 @pytest.mark.parametrize("variant", ["default", "mask_out_of_box", "extra_keys"])
 def test_each_agent_observes_its_own_view_and_mask(variant):
     """observe(uav_v) is eq. 22 from v's point of view (observation.abstract_state on the simulator
-    state) and v's own mask, at every turn, whoever is acting."""
-    aec = aec_env(**config(variant))
+    state) and v's own mask, at every turn, whoever is acting. Users start on the CCC: cluster sizes
+    (0, 2, 4), so the agents' masks differ (the default start's 2-2-2 gives three equal masks)."""
+    aec = aec_env(**config(variant), user_start_radius_m=0.0)
     aec.reset(seed=5)
     sim, cfg = aec.unwrapped.sim, aec.unwrapped.gym_env.cfg
     n = 3 * cfg.n_uavs + cfg.n_users

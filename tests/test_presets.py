@@ -83,7 +83,12 @@ def test_fleet_zoo_config_trains_sdqn_plus_on_the_10_uav_preset():
 
     fleet = read_config(config_path("sdqn_plus").parent / "fleet" / "sdqn_plus_fleet10.yml", "UAVNoma-v0")
     base = read_config(config_path("sdqn_plus"), "UAVNoma-v0")
-    assert fleet["env_kwargs"] == {**base["env_kwargs"], "preset": "fleet_10_50", "shaping_scale": 166.7}
+    assert fleet["env_kwargs"] == {
+        **base["env_kwargs"],
+        "preset": "fleet_10_50",
+        "shaping_scale": 166.7,
+        "user_start_radius_m": 0.0,  # the start of the committed fleet run (then the default)
+    }
     env = UAVNomaEnv(**fleet["env_kwargs"])
     blocks = fleet["policy_kwargs"]["action_blocks"]
     assert sum(a * b for a, b in blocks) == env.action_space.n == 595  # one block per cluster size 0..υ

@@ -71,7 +71,7 @@ def test_sdqn_plus_has_a_paper_regime_twin_beside_greedy() -> None:
         "scenario_seed": 1003,
         "user_start_radius_m": 150.0,  # the paper's start: 2 users per UAV in the first interval
     }
-    assert SPECS[registry.SDQN_PLUS].seed_env_kwargs(3) == {}
+    assert SPECS[registry.SDQN_PLUS].seed_env_kwargs(3) == registry.GENERALIZATION_REGIME_ENV
 
 
 def test_each_training_seed_has_its_own_scenario_shared_by_every_variant() -> None:
@@ -98,7 +98,8 @@ def test_scripted_references_run_once_per_scenario_in_the_paper_regime() -> None
 
 
 def test_the_generalization_regime_keys_and_runs_are_unchanged() -> None:
-    """Nothing already computed moves: the old keys, their folders, no scenario_seed in their env."""
+    """Nothing already computed moves: the old keys, their folders, no scenario_seed in their env, and
+    users on the CCC (their start when they ran, pinned since the default start became the paper's)."""
     assert (registry.SDQN, registry.GREEDY, registry.SDQN_CHANNEL_PAPER) == (
         "F1/sdqn",
         "F5/greedy",
@@ -107,14 +108,20 @@ def test_the_generalization_regime_keys_and_runs_are_unchanged() -> None:
     assert FIGURE_RUNS["T1"][-1] == registry.OUTAGE and len(FIGURE_RUNS["F5"]) == 9
     for spec in registry.RUNS:
         if spec.regime == GENERALIZATION:
-            assert "@" not in spec.key and spec.seed_env_kwargs(3) == dict(spec.env_kwargs)
+            assert "@" not in spec.key and "scenario_seed" not in spec.env_kwargs
+            assert (
+                spec.seed_env_kwargs(3)
+                == spec.seed_env_kwargs(None)
+                == {"user_start_radius_m": 0.0, **spec.env_kwargs}
+            )
     assert Run(SPECS[registry.SDQN], 2).folder(Path("results")) == Path("results/F1/sdqn/seed2")
     twin = Run(SPECS[in_regime(registry.SDQN, PAPER_REGIME)], 2)
     assert twin.folder(Path("results")) == Path("results/F1/sdqn@paper/seed2")
 
 
 def test_a_committed_runs_spec_is_what_the_launcher_writes_today() -> None:
-    """A committed generalization-regime run: its env and training command are what would be run today."""
+    """A committed generalization-regime run: its scenario and training command are what would be run
+    today (the command names the start the regime pins, users on the CCC: ``--refresh-commands``)."""
     folder = ROOT / "results" / "F1" / "sdqn_lr0.01" / "seed0"
     if not (folder / "spec.json").is_file():
         pytest.skip("no committed run of it")
@@ -122,12 +129,9 @@ def test_a_committed_runs_spec_is_what_the_launcher_writes_today() -> None:
     spec = launch.make_spec_json(Run(SPECS[registry.SDQN_LR_HIGH], 0), PAPER, ROOT / "results")
     for name in ("env_kwargs", "turns_per_episode", "params"):
         assert spec[name] == committed[name]
-
-    def argv(data: dict) -> list[str]:  # the log folder names the machine that ran it
-        values = list(data["train_argv"])
-        return values[: values.index("-f")] + values[values.index("-f") + 2 :]
-
-    assert argv(spec) == argv(committed)
+    assert spec["scenario"] == json.loads((folder / "meta.json").read_text())["scenario"]
+    assert "--env-kwargs user_start_radius_m:0.0 " in committed["train_command"]
+    assert campaign._argv_here(spec) == campaign._argv_here(committed)  # -f names the machine that ran it
 
 
 def test_paper_regime_spec_carries_the_scenario_in_training_and_evaluation() -> None:

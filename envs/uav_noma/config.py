@@ -140,11 +140,11 @@ class ScenarioConfig:
     """Street width (m)."""
     min_destination_distance_m: float = 200.0
     """Destinations are street cells at least this far from the CCC (m)."""
-    user_start_radius_m: float = 0.0
-    """Where users start (MODEL.md §3.3): 0 puts every user on the CCC (today's episodes). r > 0 splits
-    the users round-robin into U groups (user k in group k mod U); group j starts at the street-cell
-    centre nearest to CCC + r·(cos 2πj/U, sin 2πj/U) (m). No randomness. The paper's "users start off
-    close to the CCC", served "2 users each" in the first interval: :data:`PAPER_USER_START_RADIUS_M`."""
+    user_start_radius_m: float = PAPER_USER_START_RADIUS_M
+    """Where users start (MODEL.md §3.3): r > 0 splits the users round-robin into U groups (user k in
+    group k mod U); group j starts at the street-cell centre nearest to CCC + r·(cos 2πj/U, sin 2πj/U)
+    (m); 0 puts every user on the CCC. No randomness. The default, :data:`PAPER_USER_START_RADIUS_M`, is
+    the paper's "users start off close to the CCC", served "2 users each" in the first interval."""
     scenario_seed: int | None = None
     """The paper regime (MODEL.md §13): one seed for everything that defines the scenario, the street map,
     its debris and every user's destination (and so route), identical in every env that sets it, whatever

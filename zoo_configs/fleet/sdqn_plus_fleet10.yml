@@ -24,6 +24,8 @@ UAVNoma-v0:
   env_kwargs:
     preset: fleet_10_50
     shaping_scale: 166.7  # Φ_u = the own users' mean-channel reward / (1 − γ), as sdqn_plus.yml's 50
+    # Users start on the CCC, the default when that run was trained (now the paper's 150 m start).
+    user_start_radius_m: 0.0
   env_wrapper:
     - sb3_sdqn.wrappers.EpisodeInfoReporter:
         sum_keys: [delivered_mb]
