@@ -228,6 +228,18 @@ def vec_throughput(steps: int, rounds: int) -> None:
         print(f"ratio n_envs=8 ÷ n_envs=1, {mode:24s} = {ratio:5.2f}   (goal ≥ {VEC_GOAL})  {verdict}")
 
 
+def sample_seconds(buffers: dict[str, Any], samples: int = 2000, rounds: int = 5) -> dict[str, float]:
+    """Mean wall time of one ``sample(128)`` per replay buffer (s), the buffers taking turns in rounds."""
+    seconds = dict.fromkeys(buffers, 0.0)
+    for _ in range(rounds):
+        for name, buffer in buffers.items():
+            start = time.perf_counter()
+            for _ in range(samples // rounds):
+                buffer.sample(PAPER["batch_size"])
+            seconds[name] += time.perf_counter() - start
+    return {name: s / (samples // rounds * rounds) for name, s in seconds.items()}
+
+
 def main() -> None:
     raw = argparse.RawDescriptionHelpFormatter
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=raw)
@@ -270,6 +282,12 @@ def main() -> None:
           "of PyTorch's default Adam")  # fmt: skip
     print(f"LeanDictReplayBuffer (the default): {rate['MaskedSharedDQN'] / rate[SB3_BUFFER]:.2f} × the "
           "steps/s with SB3's DictReplayBuffer")  # fmt: skip
+    sample = sample_seconds({
+        "lean": learners["MaskedSharedDQN"].replay_buffer, "sb3": learners[SB3_BUFFER].replay_buffer
+    })  # fmt: skip
+    lean_us, sb3_us = sample["lean"] * 1e6, sample["sb3"] * 1e6
+    print(f"  one sample(128): {lean_us:.0f} µs (LeanDictReplayBuffer) vs {sb3_us:.0f} µs "
+          f"(DictReplayBuffer), {sb3_us / lean_us:.2f} × faster")  # fmt: skip
     if args.vec_steps:
         vec_throughput(args.vec_steps, args.rounds)
     if missed or args.profile:
