@@ -437,7 +437,7 @@ def ladder_table(results: Results) -> pd.DataFrame:
     rows = []
     for config in LADDER_CONFIGS:
         for rung, greedy_key in LADDER_GREEDY.items():
-            key = ladder_key(rung, config)  # L3: the default scenario, the configuration's F7 run
+            key = ladder_key(rung, config)  # L3: the generalization regime, the configuration's F7 run
             greedy = results.get(greedy_key)
             row = share_row(key, results.get(key), greedy)
             row["greedy_mb"] = reference_estimate(greedy)[0].value if greedy else np.nan

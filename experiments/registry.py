@@ -318,7 +318,7 @@ LADDER: dict[str, tuple[str, dict[str, Any], dict[str, Any]]] = {
     "L0": ("γ = 0, no fading, one map", BANDIT, {**NO_FADING, **ONE_MAP}),
     "L1": ("+ fading", BANDIT, ONE_MAP),
     "L2": ("+ γ > 0", {}, ONE_MAP),
-    "L3": ("+ unseen maps (the default scenario)", {}, {}),
+    "L3": ("+ unseen maps (the generalization regime)", {}, {}),
 }
 """The learning ladder of SDQN+ (and of v1): each rung adds one difficulty to the one below."""
 LADDER_GREEDY = {"L0": GREEDY_ONE_MAP_NO_FADING, "L1": GREEDY_ONE_MAP, "L2": GREEDY_ONE_MAP, "L3": GREEDY}
@@ -434,7 +434,7 @@ SDQN_PLUS_REMOVALS: dict[str, tuple[str, dict[str, Any], dict[str, Any]]] = {
 
 
 LADDER_CONFIGS: dict[str, tuple[str, str, str]] = {
-    # name: (label, algo, its L3 run: the default scenario, trained once under F7)
+    # name: (label, algo, its L3 run: the generalization regime, trained once under F7)
     "sdqn_plus": ("SDQN+", "sdqn_plus", SDQN_PLUS),
     "sdqn_plus_v1": ("SDQN+ v1", SDQN_PLUS_V1_ALGO, SDQN_PLUS_V1),
 }
@@ -443,11 +443,11 @@ LADDER_CONFIGS: dict[str, tuple[str, str, str]] = {
 
 def ladder_key(rung: str, config: str = "sdqn_plus") -> str:
     """The run of ``config`` (:data:`LADDER_CONFIGS`) on one rung of :data:`LADDER`: its own ``L/`` run, or
-    the configuration's own F7 run on L3 (the default scenario)."""
+    the configuration's own F7 run on L3 (the generalization regime)."""
     if config not in LADDER_CONFIGS:
         raise ValueError(f"config={config!r} is invalid: expected one of {list(LADDER_CONFIGS)}")
     _, params, env_kwargs = LADDER[rung]
-    if not params and not env_kwargs:  # the default scenario: the F7 run itself
+    if not params and not env_kwargs:  # the generalization regime: the F7 run itself
         return LADDER_CONFIGS[config][2]
     return run_key("L", f"{config}_{rung}")
 

@@ -710,7 +710,7 @@ def _removal_lines(rows: Sequence[Mapping[str, Any]], seeds: int) -> list[str]:
     few = sum(1 for row in rows[1:] if 0 < row["paired_seeds"] < seeds)
     lines = [
         "What each ingredient adds: SDQN+ with one ingredient removed, everything else as in "
-        "`zoo_configs/sdqn_plus.yml` (default scenario; data "
+        "`zoo_configs/sdqn_plus.yml` (generalization regime; data "
         "[`figures/F7_removals.csv`](figures/F7_removals.csv); "
         f"`python -m experiments.campaign --only F7 --variants {names} --seeds {seeds} -j 2`). The change is "
         "the run's final throughput minus SDQN+'s on the same training seed, mean and 95 % CI over the "
@@ -821,7 +821,7 @@ def _move_ranking_lines(docs_dir: Path | None) -> list[str]:
 
 
 GOAL_SHARE = 0.8
-"""SDQN+'s goal (MODEL.md §14): a final throughput of at least this share of greedy's, default scenario."""
+"""SDQN+'s goal (MODEL.md §14): a final throughput of at least this share of greedy's, unseen maps."""
 
 
 def _goal_sentence(plus: Mapping[str, Any], budgets: Sequence[Mapping[str, Any]], seeds: int) -> str:
@@ -923,8 +923,8 @@ def _sdqn_plus_section(
         "## What makes SDQN learn (SDQN+, beyond the paper)",
         "",
         "The goal (MODEL.md §14): a model-free configuration of `MaskedSharedDQN` at ≥ 80 % of greedy's "
-        "throughput in the default scenario. Ingredients were chosen on validation episodes "
-        "(seeds 20000–20019), never on the evaluation episodes below. "
+        "throughput on unseen maps (the generalization regime). Ingredients were chosen on validation "
+        "episodes (seeds 20000–20019), never on the evaluation episodes below. "
         f"SDQN+ (`make train ALGO=sdqn_plus`): {_fmt_final(plus)} Mb, {_fmt_share(plus)} of greedy "
         f"({plus['n_seeds']} seed(s)); the paper's SDQN: {_fmt_final(paper)} Mb, {_fmt_share(paper)}. "
         + _goal_sentence(plus, info.extra.get("budgets", []), seeds)
@@ -936,7 +936,8 @@ def _sdqn_plus_section(
         *_ladder_lines(info.extra["ladder"]),
     ]
     lines += [
-        "How SDQN+ got here (default scenario; data [`figures/F7_ablation.csv`](figures/F7_ablation.csv)): "
+        "How SDQN+ got here (generalization regime; data "
+        "[`figures/F7_ablation.csv`](figures/F7_ablation.csv)): "
         "SDQN+, SDQN+ with one ingredient changed, SDQN+ v1 (`zoo_configs/sdqn_plus_v1.yml`, the first "
         "SDQN+), "
         "v1 with one ingredient replaced by a candidate (the two that won, a set encoder and a per-agent "
