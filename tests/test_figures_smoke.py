@@ -692,7 +692,8 @@ def test_validation_budget_plays_the_validation_episodes_never_the_evaluation_on
     [("sdqn_plus", "sdqn_plus", "F7/sdqn_plus"), ("sdqn_plus_v1", "sdqn_plus_v1", "F7/sdqn_plus_v1")],
 )
 def test_ladder_rungs_add_one_difficulty_each(config: str, algo: str, l3: str) -> None:
-    """L0 γ = 0, mean channel, one map; L1 + fading; L2 + γ > 0; L3 the default scenario, for SDQN+ and v1."""
+    """L0 γ = 0, mean channel, one map; L1 + fading; L2 + γ > 0; L3 unseen maps (the generalization
+    regime), for SDQN+ and v1."""
     rungs = {s.variant: s for s in registry.RUNS if s.figure == "L" and s.kind == "train"}
     l0, l1, l2 = (rungs[f"{config}_L{i}"] for i in range(3))
     assert (l0.params, l0.env_kwargs) == ({"gamma": 0.0}, {"fading": False, "map_seed": 7})
