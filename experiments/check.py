@@ -51,7 +51,10 @@ TEXT_COLUMNS = {
     "paper",
     "verdict",
     "paper_in_ci",
+    "paired_reading",
 }
+PAIRED = ("paired_measured", "paired_ci_low", "paired_ci_high")
+"""T1's supplementary paired ratio: n/a for a claim without two groups of seeds (C10–C12)."""
 
 
 def _numeric_problems(name: str, table: pd.DataFrame, columns: tuple[str, ...], strict: bool) -> list[str]:
@@ -64,7 +67,7 @@ def _numeric_problems(name: str, table: pd.DataFrame, columns: tuple[str, ...], 
             problems.append(f"{name}: column {column!r} is not numeric")
             continue
         bad = ~np.isfinite(table[column].to_numpy(dtype=float))
-        if column in (*CI, "measured") and not strict:
+        if column in PAIRED or (column in (*CI, "measured") and not strict):
             bad[:] = False  # an interval may be n/a (fewer than 2 seeds) outside the strict check
         if bad.any():
             problems.append(f"{name}: column {column!r} has {int(bad.sum())} non-finite value(s)")

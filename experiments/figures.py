@@ -67,6 +67,7 @@ from experiments.registry import (
     GENERALIZATION,
     GREEDY,
     OUTAGE,
+    PAIRING_TEXT,
     PAPER_REGIME,
     REGIME_FIGURES,
     REGIME_TEXT,
@@ -664,14 +665,15 @@ def table_t1(results: Results, out: Path, regime: str = GENERALIZATION) -> Figur
     table = pd.DataFrame(rows)
     _write_csv(table, out / f"{name}.csv")
     lines = [
-        "| id | claim | paper | measured [95 % CI] | verdict | paper value in CI | seeds (a, b) |",
-        "|---|---|---|---|---|---|---|",
+        "| id | claim | paper | measured [95 % CI] | verdict | paper value in CI | seeds (a, b) | "
+        "paired by seed [95 % CI] (reading) |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         seeds = f"{r['n_a']}, {r['n_b']}" if r["b"] else f"{r['n_a']}"
         lines.append(
             f"| {r['id']} | {r['claim']} | {r['paper']} | {r['measured_text']} | **{r['verdict']}** | "
-            f"{r['paper_in_ci']} | {seeds} |"
+            f"{r['paper_in_ci']} | {seeds} | {_paired_text(r)} |"
         )
     (out / f"{name}.md").write_text("\n".join(lines) + "\n")
     counts = {k: len(results.get(k)) for r in rows for k in (r["a"], r["b"]) if k and k != OUTAGE}
@@ -681,10 +683,21 @@ def table_t1(results: Results, out: Path, regime: str = GENERALIZATION) -> Figur
         f"over training seeds of per-seed values; {stats.INTERVAL_METHOD}, the groups resampled "
         f"independently (C10: paired by seed; C12: paired over the Monte-Carlo draws; F6's simulation has "
         f"no scenario, so C12 is the same row in both regimes). A claim whose runs have not finished reads "
-        f"'not run yet' instead of a verdict. {budget_text(results.budget())}."
+        f"'not run yet' instead of a verdict. The last column is supplementary, not the verdict: the same "
+        f"ratio over the seeds both groups ran, each seed's pair resampled together, and what the verdict "
+        f"rule would read on that interval (with 3 pairs a bootstrap has 10 distinct resamples: its "
+        f"interval is too narrow); {PAIRING_TEXT[regime]}. {budget_text(results.budget())}."
     )
     title = _regime_title("T1: claims", regime)
     return FigureInfo(name, title, caption, f"{name}.md", f"{name}.csv", counts, {"rows": rows})
+
+
+def _paired_text(row: Mapping[str, Any]) -> str:
+    """T1's supplementary cell: ``+9.7 % [+5.3, +11.6], 5 pairs (holds)``, or – without two groups."""
+    if not row["n_paired"]:
+        return "–"
+    est = stats.Estimate(row["paired_measured"], row["paired_ci_low"], row["paired_ci_high"], row["n_paired"])
+    return f"{stats.format_ci(est, percent=True)}, {row['n_paired']} pairs ({row['paired_reading']})"
 
 
 # ---------------------------------------------------------------------- the regimes side by side

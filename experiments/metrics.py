@@ -89,6 +89,25 @@ def first_interval_rate(run: RunData) -> float:
     return float(early.to_numpy().mean())
 
 
+def first_interval_sizes(runs: Sequence[RunData]) -> dict[tuple[int, ...], int]:
+    """Cluster sizes at t = 0 (ascending) of each run's F2 trajectory file, and on how many runs.
+
+    The first clustering depends on the users' and UAVs' starts only, not on the model, so any of a
+    run's trajectory files (its first evaluation episode) gives it; a run without one is left out.
+    """
+    counts: dict[tuple[int, ...], int] = {}
+    for run in runs:
+        files = run.trajectories()
+        if not files:
+            continue
+        table = pd.read_csv(files[0][1])
+        start = table[(table["t_s"] == table["t_s"].min()) & (table["kind"] == "user")]
+        n_uavs = table.loc[table["kind"] == "uav", "index"].nunique()
+        sizes = tuple(sorted(np.bincount(start["serving"].to_numpy(dtype=int), minlength=n_uavs).tolist()))
+        counts[sizes] = counts.get(sizes, 0) + 1
+    return counts
+
+
 def first_throughput(run: RunData) -> float:
     """Evaluation throughput at the first evaluation point (before learning starts)."""
     return float(run.curve["mean_throughput_mb"].iloc[0])
@@ -141,6 +160,23 @@ def learned(runs: Sequence[RunData]) -> bool:
     """Whether the learning gain's 95 % CI lies above 0 (needs ≥ 2 seeds)."""
     gain = learning_gain(runs)
     return gain.has_ci and gain.low > 0
+
+
+def paired_by_seed(
+    a: Sequence[RunData], b: Sequence[RunData], metric: Callable[[RunData], float]
+) -> stats.Estimate | None:
+    """``mean(a)/mean(b) − 1`` over the seeds both groups ran, each seed's pair resampled together.
+
+    Why beside the independent ratio: in the paper regime seed s of every variant trains and is
+    evaluated on one scenario (``scenario_seed = 1000 + s``), so a seed's two numbers share the
+    scenario's difficulty, which pairing removes from the spread. ``None`` without a common seed.
+    """
+    by_seed = {r.seed: metric(r) for r in b}
+    pairs = [(metric(r), by_seed[r.seed]) for r in a if r.seed in by_seed]
+    if not pairs:
+        return None
+    x, y = np.array(pairs, dtype=float).T
+    return paired_ratio(x, y)
 
 
 def final_estimate(runs: Sequence[RunData]) -> stats.Estimate:
@@ -510,11 +546,13 @@ def evaluate_claim(claim: Claim, results: Results) -> dict[str, Any]:
     a_runs, b_runs = results.get(claim.a), results.get(claim.b)
     row.update(n_a=len(a_runs), n_b=len(b_runs), a=claim.a, b=claim.b)
     est: stats.Estimate | None = None
+    paired: stats.Estimate | None = None
     bound = None if claim.bound is None else scale_episodes(claim.bound, budget)
     if claim.kind == "ratio" and a_runs and b_runs:
         metric = _metric(claim.metric, budget)
         est = stats.ratio_ci(per_seed(a_runs, metric), per_seed(b_runs, metric))
         verdict = stats.verdict_direction(est, claim.sign)
+        paired = paired_by_seed(a_runs, b_runs, metric)
     elif claim.kind == "equivalence" and a_runs:
         est = early_ratio(a_runs, budget)
         verdict = stats.verdict_equivalence(est, EQUIVALENCE_MARGIN)
@@ -527,10 +565,11 @@ def evaluate_claim(claim: Claim, results: Results) -> dict[str, Any]:
     else:
         verdict = NOT_RUN
     compared = [runs for runs in (a_runs, b_runs) if runs]
+    paired_reading = "n/a" if paired is None else stats.verdict_direction(paired, claim.sign)
     if est is not None and claim.metric == "convergence" and not all(map(learned, compared)):
         # "Episodes to converge" times the rise to a curve's own final level: with no measurable rise it
         # times noise, and a verdict on it would say nothing about learning speed.
-        verdict = stats.INCONCLUSIVE
+        verdict = paired_reading = stats.INCONCLUSIVE
         row["note"] = "no measurable learning"
     percent = claim.kind in ("ratio", "equivalence")
     row.update(
@@ -544,6 +583,12 @@ def evaluate_claim(claim: Claim, results: Results) -> dict[str, Any]:
         + (f" ({row['note']})" if "note" in row else ""),
         verdict=verdict,
         bound=bound,
+        # Supplementary (not the verdict): the same ratio over the seeds both ran, paired by seed.
+        paired_measured=np.nan if paired is None else paired.value,
+        paired_ci_low=np.nan if paired is None else paired.low,
+        paired_ci_high=np.nan if paired is None else paired.high,
+        n_paired=0 if paired is None else paired.n,
+        paired_reading=paired_reading,
     )
     expected = bound if claim.kind == "at_most" else claim.paper_value
     inside = (

@@ -89,6 +89,14 @@ REGIME_TEXT = {
     "made), so the first interval serves cluster sizes (0, 2, 4)",
 }
 """What each regime fixes and what it draws, for captions and the report."""
+PAIRING_TEXT = {
+    PAPER_REGIME: "here seed s of both groups trains and is evaluated on the same scenario, so pairing takes "
+    "the scenario's own difficulty out of the seed-to-seed spread (a reading chosen after the runs; the "
+    "verdict keeps the rule of MODEL.md §11)",
+    GENERALIZATION: "here seed s of both groups shares only the seed's training stream and the 20 "
+    "evaluation episodes every run plays, so pairing removes less than in the paper regime",
+}
+"""What a seed's two runs share in each regime: why T1's paired column means more in the paper regime."""
 REGIME_FIGURES = ("F1", "F2", "F3", "F5", "T1")
 """The figures repeated in the paper regime (T1 with every claim; F6's simulation has no scenario)."""
 
@@ -734,7 +742,22 @@ CSV_COLUMNS: dict[str, tuple[str, ...]] = {
         "max_outage",
         *_CI,
     ),
-    "T1": ("id", "claim", "paper", "measured", *_CI, "verdict", "paper_in_ci", "n_a", "n_b"),
+    "T1": (
+        "id",
+        "claim",
+        "paper",
+        "measured",
+        *_CI,
+        "verdict",
+        "paper_in_ci",
+        "n_a",
+        "n_b",
+        "paired_measured",
+        "paired_ci_low",
+        "paired_ci_high",
+        "n_paired",
+        "paired_reading",
+    ),
 }
 CSV_COLUMNS.update({figure_id(f, PAPER_REGIME): CSV_COLUMNS[f] for f in REGIME_FIGURES})
 """The columns every figure's CSV (and T1's) has at least: what the figures write and the check requires."""

@@ -28,6 +28,7 @@ from experiments.metrics import (
     EQUIVALENCE_MARGIN,
     NOT_RUN,
     final_estimate,
+    first_interval_sizes,
     learning_gain,
     reference_estimate,
 )
@@ -56,6 +57,7 @@ from experiments.registry import (
     SPECS,
     budget_text,
     figure_id,
+    in_regime,
     split_key,
 )
 from experiments.results import SPEC, FigureInfo, Results, RunData, read_campaign_log, read_rows, read_spec
@@ -171,6 +173,28 @@ def regime_differences(
     return differ, few
 
 
+def sizes_text(counts: Mapping[tuple[int, ...], int]) -> str:
+    """``(2, 2, 2) on 5 of 5 seeds`` (most frequent first), or not run yet without a trajectory."""
+    if not counts:
+        return NOT_RUN
+    total = sum(counts.values())
+    parts = [f"({', '.join(map(str, k))}) on {n}" for k, n in sorted(counts.items(), key=lambda kv: -kv[1])]
+    return f"{', '.join(parts)} of {total} seeds"
+
+
+def paired_readings(rows: list[Mapping[str, Any]]) -> str:
+    """``C4 and C7 would hold`` for the T1 rows whose paired-by-seed reading is not their verdict."""
+    changed: dict[str, list[str]] = {}
+    for row in rows:
+        reading = row.get("paired_reading", "n/a")
+        if reading not in ("n/a", row["verdict"]):
+            changed.setdefault(reading, []).append(f"{row['id']} ({row['n_paired']} pairs)")
+    return "; ".join(
+        f"{', '.join(ids[:-1]) + ' and ' if len(ids) > 1 else ''}{ids[-1]} would read {reading}"
+        for reading, ids in changed.items()
+    )
+
+
 def _regimes_paragraph(
     infos: Mapping[str, FigureInfo], results: Results, budget: Mapping[str, Any] | None, seeds: int, f4: int
 ) -> list[str]:
@@ -186,6 +210,11 @@ def _regimes_paragraph(
         f"rows beside them: {REGIME_TEXT[GENERALIZATION]}. Paper regime: {paper}. Generalization regime: "
         f"{_verdict_groups(general_rows)}. C12 (F6) is a simulation without a scenario, the same in both."
     ]
+    if paired := paired_readings(ran):
+        lines.append(
+            f"Read paired by seed instead (T1's last column: supplementary, a reading chosen after the "
+            f"runs were seen; seed s of both variants plays one scenario), the paper regime's {paired}."
+        )
     if ran:
         differ, few = regime_differences(ran, general_rows)
         if differ:
@@ -194,6 +223,12 @@ def _regimes_paragraph(
             lines.append("The regimes agree on every claim compared in both.")
         if few:
             lines.append(f"Not compared yet (fewer than 2 seeds in the paper regime): {', '.join(few)}.")
+    sizes = {r: sizes_text(first_interval_sizes(results.get(in_regime(SDQN, r)))) for r in REGIMES}
+    lines.append(
+        "Measured first interval (cluster sizes at t = 0 of F2's evaluation episode, one per training "
+        f"seed of SDQN): paper regime {sizes[PAPER_REGIME]}; generalization regime "
+        f"{sizes[GENERALIZATION]}."
+    )
     gain = {r: _ci_text(_scheme(infos, SDQN, r), "learning_gain", share=False) for r in REGIMES}
     share = {r: _ci_text(_scheme(infos, SDQN, r), "share_of_greedy", share=True) for r in REGIMES}
     lines.append(

@@ -3,8 +3,10 @@
 Every interval here is a 95 % percentile bootstrap from ``scipy.stats.bootstrap`` (10 000 resamples,
 fixed generator seed, so a report is reproducible). The resampling unit is the training seed (one
 number per seed: its mean over the fixed evaluation episodes, MODEL.md §12); claim ratios resample the
-two groups of seeds independently (``paired=False``): runs of two variants with the same seed share
-only the seed integer, not a training trajectory, so there is no real pairing to exploit.
+two groups of seeds independently (``paired=False``), the verdict rule fixed before any run: two
+variants' runs of one seed do not share a training trajectory. In the paper regime they do share the
+seed's scenario (MODEL.md §13.3), so T1 shows the same ratio paired by seed beside it, as a
+supplementary reading (``experiments.metrics.paired_by_seed``), never as the verdict.
 
 With fewer than 2 values an interval cannot be estimated: it is ``(nan, nan)``, printed "n/a", and any
 verdict on it is "inconclusive".

@@ -24,7 +24,7 @@ import pandas as pd
 import pytest
 
 from envs.uav_noma.config import ScenarioConfig
-from experiments import campaign, launch, registry, results, stats
+from experiments import campaign, launch, metrics, registry, report, results, stats
 from experiments.check import PNG_SIGNATURE, check_outputs
 from experiments.evaluation import evaluate
 from experiments.metrics import evaluate_claim
@@ -394,6 +394,42 @@ def test_convergence_claims_need_a_curve_that_rises(tmp_path: Path) -> None:
     assert noise["verdict"] == "inconclusive" and noise["note"] == "no measurable learning"
     assert noise["measured"] < 100  # the number is still reported, with the note beside it
     assert "no measurable learning" in noise["measured_text"]
+
+
+def test_paired_reading_matches_seeds_and_removes_the_scenarios_spread(tmp_path: Path) -> None:
+    """T1's paired column: NOMA 10 % above OMA on every seed, while the seeds' levels differ five-fold.
+
+    Apart, the groups' CIs overlap (inconclusive); paired by seed every resample is +10 % exactly. OMA's
+    seed 3 has no NOMA twin and is left out of the pairs (but not of the verdict's groups).
+    """
+    c7 = next(c for c in CLAIMS if c.id == "C7")
+    noma = _fake_runs(tmp_path / "noma", "sdqn", [[1.1] * 31, [3.3] * 31, [5.5] * 31])
+    oma = _fake_runs(tmp_path / "oma", "sdqn_oma", [[1.0] * 31, [3.0] * 31, [5.0] * 31, [9.0] * 31])
+    row = evaluate_claim(c7, Results(tmp_path, {c7.a: noma, c7.b: oma}))
+    assert row["verdict"] == "inconclusive" and (row["n_a"], row["n_b"]) == (3, 4)
+    assert row["n_paired"] == 3 and row["paired_reading"] == "holds"
+    assert row["paired_measured"] == pytest.approx(0.10)  # 9.9 / 9.0 − 1, seed 3 left out
+    assert row["paired_ci_low"] == pytest.approx(0.10) and row["paired_ci_high"] == pytest.approx(0.10)
+    assert report.paired_readings([row]) == "C7 (3 pairs) would read holds"
+    c10 = next(c for c in CLAIMS if c.id == "C10")  # one group: no pairs, nothing to read
+    single = evaluate_claim(c10, Results(tmp_path, {c10.a: noma}))
+    assert single["n_paired"] == 0 and single["paired_reading"] == "n/a"
+    assert report.paired_readings([single]) == ""
+
+
+def test_first_interval_sizes_count_each_runs_clusters_at_t0(tmp_path: Path) -> None:
+    """Sizes at the trajectory's first time step, sorted, counted over runs; a run without a file is skipped."""
+    runs = _fake_runs(tmp_path, "sdqn", [[1.0] * 31] * 3)
+    for run, serving in zip(runs[:2], ([0, 0, 1, 1, 2, 2], [1, 1, 1, 1, 2, 2]), strict=True):
+        rows = [(0.0, "uav", u, 0.0, 0.0, 100.0, u) for u in range(3)]
+        rows += [(0.0, "user", k, 0.0, 0.0, 0.0, s) for k, s in enumerate(serving)]
+        rows += [(1.0, "user", k, 0.0, 0.0, 0.0, 0) for k in range(6)]  # later steps do not count
+        columns = ["t_s", "kind", "index", "x_m", "y_m", "z_m", "serving"]
+        pd.DataFrame(rows, columns=columns).to_csv(run.folder / results.trajectory_name(250), index=False)
+    counts = metrics.first_interval_sizes(runs)
+    assert counts == {(2, 2, 2): 1, (0, 2, 4): 1}
+    assert report.sizes_text(counts) == "(2, 2, 2) on 1, (0, 2, 4) on 1 of 2 seeds"
+    assert report.sizes_text({}) == "not run yet"
 
 
 # ---------------------------------------------------------------------- locks, markers, run table
