@@ -43,11 +43,13 @@ import numpy as np
 
 from envs.uav_noma.actions import HOVER, MOVES
 from envs.uav_noma.channel import draw_fading
+from envs.uav_noma.config import PAPER_USER_START_RADIUS_M
 from envs.uav_noma.policies import GreedyPolicy
 from envs.uav_noma.reward import candidate_rates_bps, candidate_rewards
 from experiments import stats
 from experiments.evaluation import EVAL_SEEDS, evaluate, load_model
 from experiments.launch import zoo_env_kwargs
+from experiments.metrics import RECLUSTER_S
 from experiments.registry import GENERALIZATION_REGIME_ENV, SDQN_BANDIT
 from experiments.results import played_env_kwargs, read_spec, write_csv
 
@@ -449,6 +451,42 @@ def move_ranking(run: Path, n_eval: int = 2) -> dict[str, Any]:
     }
 
 
+START_POLICIES = ("greedy", "circular", "random")
+
+
+def start_effect(n_episodes: int = len(EVAL_SEEDS)) -> list[dict[str, Any]]:
+    """The users' start alone: the scripted references on the generalization regime's evaluation
+    episodes with users on the CCC (its pin) and in the paper's three pairs, episode by episode.
+
+    Why: the two regimes differ in the scenario and in the start (MODEL.md §13.2); this measures the
+    start's share on policies that do not learn. The ratio is paired by episode (same map, same seed).
+    """
+    starts = (DIAGNOSTIC_ENV["user_start_radius_m"], PAPER_USER_START_RADIUS_M)
+    rows = []
+    for policy in START_POLICIES:
+        played = [evaluate(policy, {**DIAGNOSTIC_ENV, "user_start_radius_m": r}, n_episodes) for r in starts]
+        (ccc, pairs), (ccc_rate, pairs_rate) = (
+            [p.throughput_mb for p in played],
+            [p.sum_rate_kbps[:, : int(RECLUSTER_S)].mean() for p in played],  # Δt = 1 s: t < 60 s
+        )
+        est = stats.statistic_ci((pairs, ccc), stats.ratio_of_means, paired=True)
+        rows.append(
+            {
+                "policy": policy,
+                "ccc_mb": float(ccc.mean()),
+                "pairs_mb": float(pairs.mean()),
+                "change": est.value,
+                "ci_low": est.low,
+                "ci_high": est.high,
+                "episodes_up": int((pairs > ccc).sum()),
+                "n_episodes": n_episodes,
+                "first_interval_ccc_kbps": float(ccc_rate),
+                "first_interval_pairs_kbps": float(pairs_rate),
+            }
+        )
+    return rows
+
+
 def _write_rows(rows: list[dict[str, Any]], out: Path) -> None:
     """One CSV row per dict, the columns of the first (a missing value is written empty)."""
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -478,7 +516,22 @@ def main() -> None:
         nargs="+",
         help="only the move ranking (Q per move against greedy's one-step score) of these trained runs",
     )
+    parser.add_argument(
+        "--start-effect",
+        action="store_true",
+        help="only the users' start alone: the scripted references on the CCC vs in the paper's pairs",
+    )
     args = parser.parse_args()
+    if args.start_effect:
+        rows = start_effect(args.episodes)
+        for row in rows:
+            print(
+                f"{row['policy']:9s} CCC {row['ccc_mb']:6.2f} Mb, pairs {row['pairs_mb']:6.2f} Mb: "
+                f"{100 * row['change']:+.1f} % [{100 * row['ci_low']:+.1f}, {100 * row['ci_high']:+.1f}], "
+                f"up on {row['episodes_up']} of {row['n_episodes']} episodes"
+            )
+        _write_rows(rows, args.docs / "figures" / "start_effect.csv")
+        return
     for flag, runs in (("--decompose", args.decompose), ("--move-ranking", args.move_ranking)):
         missing = [str(run) for run in runs or () if not any(run.glob("logs/*/*/UAVNoma-v0.zip"))]
         if missing:

@@ -155,3 +155,35 @@ def test_move_ranking_csv_is_reported_as_a_table(tmp_path: Path):
     assert "| its best move is greedy's | 38% | 38% |" in lines
     assert "| Spearman ρ, Q vs greedy's score over the moves | 0.54 | 0.54 |" in lines
     assert "| mean altitude (m) | 87.5 | 87.5 |" in lines
+
+
+def test_start_effect_plays_each_reference_at_both_starts_on_the_same_episodes():
+    """Two episodes: CCC figures equal a plain evaluation at r = 0, the change is their paired ratio."""
+    from experiments.evaluation import evaluate
+
+    rows = ablation.start_effect(n_episodes=2)
+    assert [r["policy"] for r in rows] == ["greedy", "circular", "random"]
+    circular = rows[1]
+    ccc = evaluate("circular", {"user_start_radius_m": 0.0}, 2).throughput_mb
+    pairs = evaluate("circular", {"user_start_radius_m": 150.0}, 2).throughput_mb
+    assert circular["ccc_mb"] == pytest.approx(ccc.mean())
+    assert circular["pairs_mb"] == pytest.approx(pairs.mean())
+    assert circular["change"] == pytest.approx(pairs.mean() / ccc.mean() - 1)
+    assert circular["episodes_up"] == int((pairs > ccc).sum()) and circular["n_episodes"] == 2
+
+
+def test_report_reads_the_start_effect_rows(tmp_path: Path):
+    """Changes with their CIs, and the shares of greedy at each start: circular 4/16 = 25 % → 5/20 = 25 %."""
+    from experiments.report import _start_effect_lines
+
+    assert _start_effect_lines(tmp_path) == []  # not measured: nothing said
+    base = {"episodes_up": 2, "n_episodes": 20}
+    base |= {"first_interval_ccc_kbps": 1.0, "first_interval_pairs_kbps": 2.0}
+    rows = [
+        {"policy": "greedy", "ccc_mb": 16.0, "pairs_mb": 20.0, "change": 0.25, "ci_low": 0.1, "ci_high": 0.4},
+        {"policy": "circular", "ccc_mb": 4.0, "pairs_mb": 5.0, "change": 0.25, "ci_low": 0.2, "ci_high": 0.3},
+    ]
+    ablation._write_rows([{**r, **base} for r in rows], tmp_path / "figures" / "start_effect.csv")
+    (line,) = _start_effect_lines(tmp_path)
+    assert "greedy +25.0 % [+10.0, +40.0], circular +25.0 % [+20.0, +30.0]" in line
+    assert "circular's share 25.0 → 25.0 %" in line

@@ -418,7 +418,7 @@ def test_paired_reading_matches_seeds_and_removes_the_scenarios_spread(tmp_path:
 
 
 def test_first_interval_sizes_count_each_runs_clusters_at_t0(tmp_path: Path) -> None:
-    """Sizes at the trajectory's first time step, sorted, counted over runs; a run without a file is skipped."""
+    """Sizes at a trajectory's first time step, sorted, counted over runs; a run without one is skipped."""
     runs = _fake_runs(tmp_path, "sdqn", [[1.0] * 31] * 3)
     for run, serving in zip(runs[:2], ([0, 0, 1, 1, 2, 2], [1, 1, 1, 1, 2, 2]), strict=True):
         rows = [(0.0, "uav", u, 0.0, 0.0, 100.0, u) for u in range(3)]
