@@ -200,9 +200,38 @@ class MaskedSharedDQN(DQN):
         env_masks = get_action_masks(self.env) if masks is None else None
         if self.num_timesteps < learning_starts:
             action = sample_valid(self.action_space, masks if env_masks is None else env_masks)
+        elif masks is not None:
+            action = self._rollout_action(self._last_obs)  # type: ignore[arg-type]
         else:
             action, _ = self.predict(self._last_obs, deterministic=False, action_masks=env_masks)  # type: ignore[arg-type]
         return action, action
+
+    def _rollout_action(self, observation: dict[str, np.ndarray]) -> np.ndarray:
+        """:meth:`predict` (ε-greedy, masked) on the rollout's own observation, without SB3's conversion.
+
+        Why: ``policy.predict`` deep-copies the observation and re-checks every key's shape on each call
+        (~70 µs, ~3 % of a trained step of the paper's network). The rollout's ``_last_obs`` is always a
+        VecEnv batch of the policy's observation space, fresh from the VecEnv, so it goes to the network
+        as it is: the same draws, the same forward pass and the same actions as :meth:`predict`.
+        """
+        if np.random.rand() < self.exploration_rate:
+            return self._explore(observation, None)
+        self.policy.set_training_mode(False)
+        with th.no_grad():
+            obs = {key: th.as_tensor(value, device=self.device) for key, value in observation.items()}
+            return self.policy._predict(obs, deterministic=False).cpu().numpy().reshape(-1)
+
+    def _explore(
+        self, observation: np.ndarray | dict[str, np.ndarray], action_masks: np.ndarray | None
+    ) -> np.ndarray:
+        """ε's uniformly random valid action(s): one per observation of a batch, else one."""
+        n_actions = int(self.action_space.n)
+        masks = action_masks if action_masks is not None else observation_mask(observation)
+        masks = np.ones((1, n_actions), bool) if masks is None else np.asarray(masks).reshape(-1, n_actions)
+        if not self.policy.is_vectorized_observation(observation):
+            return sample_valid(self.action_space, masks[:1]).squeeze(axis=0)
+        n_batch = len(next(iter(observation.values())))  # type: ignore[union-attr]
+        return sample_valid(self.action_space, np.broadcast_to(masks, (n_batch, n_actions)))
 
     def predict(
         self,
@@ -220,15 +249,7 @@ class MaskedSharedDQN(DQN):
             ``observation["action_mask"]`` (sb3-contrib protocol).
         """
         if not deterministic and np.random.rand() < self.exploration_rate:
-            n_actions = int(self.action_space.n)
-            masks = action_masks if action_masks is not None else observation_mask(observation)
-            masks = (
-                np.ones((1, n_actions), bool) if masks is None else np.asarray(masks).reshape(-1, n_actions)
-            )
-            if not self.policy.is_vectorized_observation(observation):
-                return sample_valid(self.action_space, masks[:1]).squeeze(axis=0), state
-            n_batch = len(next(iter(observation.values())))  # type: ignore[union-attr]
-            return sample_valid(self.action_space, np.broadcast_to(masks, (n_batch, n_actions))), state
+            return self._explore(observation, action_masks), state
         return self.policy.predict(
             observation, state, episode_start, deterministic, action_masks=action_masks
         )

@@ -262,6 +262,24 @@ def test_predict_action_masks_override_the_observation_mask():
         assert action.tolist() == [2, 3, 4]
 
 
+@pytest.mark.parametrize("rate", [0.0, 0.3, 1.0])
+def test_the_rollouts_action_is_predicts(rate: float):
+    """Training's shortcut (no SB3 conversion of the VecEnv batch): predict's draws and actions, valid."""
+    model = make_model(env=make_vec(n_envs=3))
+    model.exploration_rate = rate
+    vec = model.get_env()
+    batches = [vec.reset()] + [vec.step(np.zeros(3, dtype=int))[0] for _ in range(4)]
+    for batch in batches:
+        np.random.seed(7)  # ε's coin
+        model.action_space.seed(7)  # ε's action
+        expected, _ = model.predict(batch, deterministic=False)
+        np.random.seed(7)
+        model.action_space.seed(7)
+        action = model._rollout_action(batch)
+        assert action.shape == (3,) and action.tolist() == expected.tolist()
+        assert batch["action_mask"][np.arange(3), action].all()
+
+
 @pytest.mark.parametrize("algo", ["sdqn", "maskppo"])
 @pytest.mark.parametrize("deterministic", [True, False])
 def test_predict_with_a_read_only_mask_raises_no_warning(algo, deterministic):
