@@ -64,7 +64,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
 
-from experiments.launch import make_spec_json, run_env_kwargs, run_scenario, train_command
+from experiments.launch import (
+    make_spec_json,
+    run_env_kwargs,
+    run_hyperparameters,
+    run_scenario,
+    train_command,
+)
 from experiments.registry import (
     DIAGNOSTIC_SEEDS,
     ENV_ID,
@@ -358,15 +364,28 @@ def _check_budget(folder: Path, budget: Budget) -> None:
 
 
 def scenario_changes(run: Run, budget: Budget, results: Path) -> dict[str, tuple[Any, Any]]:
-    """The scenario fields a done run was made with that the code now resolves otherwise: ``{field:
-    (recorded, now)}``; empty when they agree, or when the run recorded no scenario (made before runs
-    recorded one: see ``--record-scenario``). A field only one side has is not compared (a new field's
-    default keeps the old behaviour; a removed one no longer exists)."""
-    recorded = read_meta(run.folder(results)).get("scenario")
-    if recorded is None:
-        return {}
-    now = run_scenario(run_env_kwargs(run.spec, budget, run.seed))
-    return {k: (recorded[k], now[k]) for k in sorted(recorded.keys() & now.keys()) if recorded[k] != now[k]}
+    """What a done run was made with that the code now resolves otherwise: ``{field: (recorded, now)}``
+    for its scenario's fields and ``{"hyperparameter <key>": …}`` for its hyperparameters; empty when
+    they agree.
+
+    A scenario field only one side has is not compared (a new field's default keeps the old behaviour;
+    a removed one no longer exists); a hyperparameter only one side has is a change (``None`` on the
+    other: rl-zoo3 passes every key to the algorithm). A run that recorded no scenario (made before runs
+    recorded one: see ``--record-scenario``) or no hyperparameters (made before 2026-12-22) is not
+    compared on it.
+    """
+    meta = read_meta(run.folder(results))
+    changes: dict[str, tuple[Any, Any]] = {}
+    if (recorded := meta.get("scenario")) is not None:
+        now = run_scenario(run_env_kwargs(run.spec, budget, run.seed))
+        same = sorted(recorded.keys() & now.keys())
+        changes.update({k: (recorded[k], now[k]) for k in same if recorded[k] != now[k]})
+    if (used := meta.get("hyperparameters")) is not None:
+        today = run_hyperparameters(run.spec, budget) or {}
+        for key in sorted(used.keys() | today.keys()):
+            if used.get(key) != today.get(key):
+                changes[f"hyperparameter {key}"] = (used.get(key), today.get(key))
+    return changes
 
 
 def _done_runs(
@@ -390,9 +409,10 @@ def _stale_message(stale: Mapping[str, tuple[Run, Mapping[str, tuple[Any, Any]]]
     run, changes = next(iter(stale.values()))
     fields = ", ".join(f"{k} {old!r} → {new!r}" for k, (old, new) in changes.items())
     return (
-        f"{len(stale)} done run(s) in {results} were made with another scenario than the code gives them "
-        f"now, e.g. {run.name}: {fields}. Their results are stale: pass --rerun-stale to redo them (each "
-        "folder is replaced when its run restarts), or move them out of the results folder"
+        f"{len(stale)} done run(s) in {results} were made with another scenario or other hyperparameters "
+        f"than the code gives them now, e.g. {run.name}: {fields}. Their results are stale: pass "
+        "--rerun-stale to redo them (each folder is replaced when its run restarts), or move them out of "
+        "the results folder"
     )
 
 
@@ -884,7 +904,8 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     parser.add_argument(
         "--rerun-stale",
         action="store_true",
-        help="redo done runs made with another scenario than the code now gives them (default: refuse)",
+        help="redo done runs made with another scenario or other hyperparameters than the code now gives "
+        "them (default: refuse)",
     )
     parser.add_argument(
         "--record-scenario",

@@ -66,6 +66,30 @@ def run_scenario(env_kwargs: Mapping[str, Any]) -> dict[str, Any]:
     return json.loads(json.dumps(fields))  # tuples as lists: what meta.json reads back
 
 
+HYPERPARAMETERS_LEFT_OUT = ("env_kwargs", "n_timesteps")
+"""YAML keys a run's recorded hyperparameters leave out: the scenario (recorded apart) and the length
+(the budget's ``--n-timesteps`` replaces it)."""
+
+
+def run_hyperparameters(spec: RunSpec, budget: Budget) -> dict[str, Any] | None:
+    """The hyperparameters a training run trains with, as JSON values; ``None`` for a scripted run.
+
+    Its YAML section (``zoo_configs/<algo>.yml``, ``base`` resolved, as training reads it) without
+    :data:`HYPERPARAMETERS_LEFT_OUT`, then the budget's and the variant's overrides. Recorded in
+    ``spec.json``/``meta.json`` beside the scenario: training reads the YAML when it starts, so a later
+    edit would leave the run's results stale unseen (the campaign compares the two).
+    """
+    if spec.kind != "train":
+        return None
+    import json
+
+    from sb3_sdqn.zoo import config_path, read_config
+
+    section = read_config(config_path(spec.algo), ENV_ID)
+    kept = {k: v for k, v in section.items() if k not in HYPERPARAMETERS_LEFT_OUT}
+    return json.loads(json.dumps({**kept, **budget.params.get(spec.algo, {}), **spec.params}))
+
+
 def turns_per_episode(env_kwargs: Mapping[str, Any]) -> int:
     """T/Δt time steps × U turns (MODEL.md §2)."""
     from envs.uav_noma.config import ScenarioConfig
@@ -135,6 +159,7 @@ def make_spec_json(run: Run, budget: Budget, results: Path) -> dict[str, Any]:
         "turns_per_episode": turns_per_episode(env_kwargs),
     }
     if spec.kind == "train":
+        data["hyperparameters"] = run_hyperparameters(spec, budget)
         data["train"] = train_kwargs(run, budget, folder / "logs")  # what the worker runs
         data["train_argv"] = train_argv(run, budget, folder / "logs")  # the same, as a command line
         data["train_command"] = train_command(data["train_argv"])

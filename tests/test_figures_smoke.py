@@ -238,6 +238,34 @@ def test_runs_record_their_resolved_scenario(smoke: dict) -> None:
     assert spec["scenario"]["scenario_seed"] == ScenarioConfig().scenario_seed  # a default
     pinned = registry.GENERALIZATION_REGIME_ENV["user_start_radius_m"]  # users on the CCC, as measured
     assert spec["scenario"]["user_start_radius_m"] == pinned
+    # and the hyperparameters it trained with: the YAML's, with the smoke budget's overrides on top
+    assert meta["hyperparameters"] == spec["hyperparameters"] == launch.run_hyperparameters(run.spec, SMOKE)
+    assert spec["hyperparameters"]["learning_starts"] == SMOKE.params["sdqn"]["learning_starts"]
+    assert "env_kwargs" not in spec["hyperparameters"] and "n_timesteps" not in spec["hyperparameters"]
+
+
+def test_a_run_made_with_other_hyperparameters_is_stale(smoke: dict, tmp_path: Path) -> None:
+    """A YAML edited since the run (simulated: the recorded values edited) is refused by name; a key
+    only one side has counts; a run that recorded none (made before runs recorded them) is not compared."""
+    import shutil
+
+    (run,) = campaign.select_runs(["F1"], SMOKE, 1, 1, ["sdqn"])
+    copy = tmp_path / "results"
+    shutil.copytree(run.folder(smoke["results"]), run.folder(copy), ignore=shutil.ignore_patterns("logs"))
+    folder = run.folder(copy)
+    now = launch.run_hyperparameters(run.spec, SMOKE)
+    _edit_meta(folder, lambda meta: meta["hyperparameters"].update(learning_rate=0.5, old_key=1))
+    assert campaign.scenario_changes(run, SMOKE, copy) == {
+        "hyperparameter learning_rate": (0.5, now["learning_rate"]),
+        "hyperparameter old_key": (1, None),
+    }
+    with pytest.raises(
+        SystemExit, match=rf"F1/sdqn/seed0: hyperparameter learning_rate 0.5 → {now['learning_rate']!r}"
+    ):
+        campaign.run_campaign([run], SMOKE, copy, jobs=1)
+    assert is_done(folder)  # nothing touched
+    _edit_meta(folder, lambda meta: meta.pop("hyperparameters"))
+    assert campaign.scenario_changes(run, SMOKE, copy) == {}
 
 
 def test_a_run_made_with_another_default_is_stale(smoke: dict, tmp_path: Path) -> None:
