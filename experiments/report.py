@@ -183,7 +183,8 @@ def sizes_text(counts: Mapping[tuple[int, ...], int]) -> str:
 
 
 def paired_readings(rows: list[Mapping[str, Any]]) -> str:
-    """``C4 and C7 would hold`` for the T1 rows whose paired-by-seed reading is not their verdict."""
+    """``C4 (3 pairs) and C7 (5 pairs) would read holds``: the T1 rows whose paired reading is not their
+    verdict, grouped by reading ("" when none)."""
     changed: dict[str, list[str]] = {}
     for row in rows:
         reading = row.get("paired_reading", "n/a")
