@@ -164,7 +164,7 @@ def regime_differences(
     other = {r["id"]: r["verdict"] for r in general_rows}
     differ, few = [], []
     for row in paper_rows:
-        seeds = [int(n) for n in (row.get("n_a"), row.get("n_b")) if n not in (None, "")]
+        seeds = [int(row["n_a"])] + ([int(row["n_b"])] if row.get("b") else [])  # a one-arm claim: n_a
         if any(n < 2 for n in seeds):
             few.append(row["id"])
         elif row["verdict"] != other.get(row["id"]):

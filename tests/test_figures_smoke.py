@@ -681,11 +681,11 @@ def test_f7_s_seed_requirement_is_sdqn_plus_its_removals_and_the_references(tmp_
 def test_a_one_seed_paper_regime_claim_is_not_reported_as_a_difference() -> None:
     from experiments.report import regime_differences
 
-    paper = [
-        {"id": "C7", "verdict": "inconclusive", "n_a": 1, "n_b": 1},  # one seed: no interval
-        {"id": "C9", "verdict": "inconclusive", "n_a": 2, "n_b": 2},
-        {"id": "C10", "verdict": "holds", "n_a": 3, "n_b": ""},  # one arm
-        {"id": "C11", "verdict": "holds", "n_a": 1, "n_b": ""},
+    paper = [  # as evaluate_claim writes them: a one-arm claim has b = "" and n_b = 0
+        {"id": "C7", "verdict": "inconclusive", "n_a": 1, "n_b": 1, "b": "F1/sdqn_oma@paper"},  # no interval
+        {"id": "C9", "verdict": "inconclusive", "n_a": 2, "n_b": 2, "b": "F3/sdqn_norecluster@paper"},
+        {"id": "C10", "verdict": "holds", "n_a": 3, "n_b": 0, "b": ""},  # one arm, 3 seeds: compared
+        {"id": "C11", "verdict": "holds", "n_a": 1, "n_b": 0, "b": ""},
     ]
     general = [{"id": c, "verdict": "holds"} for c in ("C7", "C9", "C10", "C11")]
     differ, few = regime_differences(paper, general)
