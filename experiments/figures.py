@@ -666,7 +666,7 @@ def table_t1(results: Results, out: Path, regime: str = GENERALIZATION) -> Figur
     _write_csv(table, out / f"{name}.csv")
     lines = [
         "| id | claim | paper | measured [95 % CI] | verdict | paper value in CI | seeds (a, b) | "
-        "paired by seed [95 % CI] (reading) |",
+        "paired by seed [95 % CI], pairs with a above b (reading) |",
         "|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
@@ -685,19 +685,22 @@ def table_t1(results: Results, out: Path, regime: str = GENERALIZATION) -> Figur
         f"no scenario, so C12 is the same row in both regimes). A claim whose runs have not finished reads "
         f"'not run yet' instead of a verdict. The last column is supplementary, not the verdict: the same "
         f"ratio over the seeds both groups ran, each seed's pair resampled together, and what the verdict "
-        f"rule would read on that interval (with 3 pairs a bootstrap has 10 distinct resamples: its "
-        f"interval is too narrow); {PAIRING_TEXT[regime]}. {budget_text(results.budget())}."
+        f"rule would read on that interval, and in how many pairs a is above b (with 5 pairs a percentile "
+        f"bootstrap has 126 distinct resamples and tends to be too narrow: the count shows a pair that goes "
+        f"the other way); {PAIRING_TEXT[regime]}. {budget_text(results.budget())}."
     )
     title = _regime_title("T1: claims", regime)
     return FigureInfo(name, title, caption, f"{name}.md", f"{name}.csv", counts, {"rows": rows})
 
 
 def _paired_text(row: Mapping[str, Any]) -> str:
-    """T1's supplementary cell: ``+9.7 % [+5.3, +11.6], 5 pairs (holds)``, or – without two groups."""
+    """T1's supplementary cell: ``+9.7 % [+5.3, +11.6], a above b in 5 of 5 pairs (holds)``, or – without
+    two groups."""
     if not row["n_paired"]:
         return "–"
     est = stats.Estimate(row["paired_measured"], row["paired_ci_low"], row["paired_ci_high"], row["n_paired"])
-    return f"{stats.format_ci(est, percent=True)}, {row['n_paired']} pairs ({row['paired_reading']})"
+    counts = f"a above b in {row['paired_a_above']} of {row['n_paired']} pairs"
+    return f"{stats.format_ci(est, percent=True)}, {counts} ({row['paired_reading']})"
 
 
 # ---------------------------------------------------------------------- the regimes side by side

@@ -164,19 +164,22 @@ def learned(runs: Sequence[RunData]) -> bool:
 
 def paired_by_seed(
     a: Sequence[RunData], b: Sequence[RunData], metric: Callable[[RunData], float]
-) -> stats.Estimate | None:
-    """``mean(a)/mean(b) − 1`` over the seeds both groups ran, each seed's pair resampled together.
+) -> tuple[stats.Estimate, int] | None:
+    """``mean(a)/mean(b) − 1`` over the seeds both groups ran, each seed's pair resampled together, and
+    in how many of those pairs a is above b.
 
     Why beside the independent ratio: in the paper regime seed s of every variant trains and is
     evaluated on one scenario (``scenario_seed = 1000 + s``), so a seed's two numbers share the
-    scenario's difficulty, which pairing removes from the spread. ``None`` without a common seed.
+    scenario's difficulty, which pairing removes from the spread. Why the count: with 5 pairs a
+    percentile interval is narrow, and the count shows a pair against the rest. ``None`` without a
+    common seed.
     """
     by_seed = {r.seed: metric(r) for r in b}
     pairs = [(metric(r), by_seed[r.seed]) for r in a if r.seed in by_seed]
     if not pairs:
         return None
     x, y = np.array(pairs, dtype=float).T
-    return paired_ratio(x, y)
+    return paired_ratio(x, y), int((x > y).sum())
 
 
 def final_estimate(runs: Sequence[RunData]) -> stats.Estimate:
@@ -547,12 +550,14 @@ def evaluate_claim(claim: Claim, results: Results) -> dict[str, Any]:
     row.update(n_a=len(a_runs), n_b=len(b_runs), a=claim.a, b=claim.b)
     est: stats.Estimate | None = None
     paired: stats.Estimate | None = None
+    above = 0
     bound = None if claim.bound is None else scale_episodes(claim.bound, budget)
     if claim.kind == "ratio" and a_runs and b_runs:
         metric = _metric(claim.metric, budget)
         est = stats.ratio_ci(per_seed(a_runs, metric), per_seed(b_runs, metric))
         verdict = stats.verdict_direction(est, claim.sign)
-        paired = paired_by_seed(a_runs, b_runs, metric)
+        if (found := paired_by_seed(a_runs, b_runs, metric)) is not None:
+            paired, above = found
     elif claim.kind == "equivalence" and a_runs:
         est = early_ratio(a_runs, budget)
         verdict = stats.verdict_equivalence(est, EQUIVALENCE_MARGIN)
@@ -588,6 +593,7 @@ def evaluate_claim(claim: Claim, results: Results) -> dict[str, Any]:
         paired_ci_low=np.nan if paired is None else paired.low,
         paired_ci_high=np.nan if paired is None else paired.high,
         n_paired=0 if paired is None else paired.n,
+        paired_a_above=above,
         paired_reading=paired_reading,
     )
     expected = bound if claim.kind == "at_most" else claim.paper_value

@@ -756,6 +756,7 @@ CSV_COLUMNS: dict[str, tuple[str, ...]] = {
         "paired_ci_low",
         "paired_ci_high",
         "n_paired",
+        "paired_a_above",
         "paired_reading",
     ),
 }

@@ -183,13 +183,14 @@ def sizes_text(counts: Mapping[tuple[int, ...], int]) -> str:
 
 
 def paired_readings(rows: list[Mapping[str, Any]]) -> str:
-    """``C4 (3 pairs) and C7 (5 pairs) would read holds``: the T1 rows whose paired reading is not their
-    verdict, grouped by reading ("" when none)."""
+    """``C4 (a above b in 4 of 5 pairs) and C7 (…) would read holds``: the T1 rows whose paired reading
+    is not their verdict, grouped by reading ("" when none)."""
     changed: dict[str, list[str]] = {}
     for row in rows:
         reading = row.get("paired_reading", "n/a")
         if reading not in ("n/a", row["verdict"]):
-            changed.setdefault(reading, []).append(f"{row['id']} ({row['n_paired']} pairs)")
+            above = f"{row['paired_a_above']} of {row['n_paired']} pairs"
+            changed.setdefault(reading, []).append(f"{row['id']} (a above b in {above})")
     return "; ".join(
         f"{', '.join(ids[:-1]) + ' and ' if len(ids) > 1 else ''}{ids[-1]} would read {reading}"
         for reading, ids in changed.items()

@@ -435,10 +435,10 @@ def test_paired_reading_matches_seeds_and_removes_the_scenarios_spread(tmp_path:
     oma = _fake_runs(tmp_path / "oma", "sdqn_oma", [[1.0] * 31, [3.0] * 31, [5.0] * 31, [9.0] * 31])
     row = evaluate_claim(c7, Results(tmp_path, {c7.a: noma, c7.b: oma}))
     assert row["verdict"] == "inconclusive" and (row["n_a"], row["n_b"]) == (3, 4)
-    assert row["n_paired"] == 3 and row["paired_reading"] == "holds"
+    assert row["n_paired"] == 3 and row["paired_a_above"] == 3 and row["paired_reading"] == "holds"
     assert row["paired_measured"] == pytest.approx(0.10)  # 9.9 / 9.0 − 1, seed 3 left out
     assert row["paired_ci_low"] == pytest.approx(0.10) and row["paired_ci_high"] == pytest.approx(0.10)
-    assert report.paired_readings([row]) == "C7 (3 pairs) would read holds"
+    assert report.paired_readings([row]) == "C7 (a above b in 3 of 3 pairs) would read holds"
     c10 = next(c for c in CLAIMS if c.id == "C10")  # one group: no pairs, nothing to read
     single = evaluate_claim(c10, Results(tmp_path, {c10.a: noma}))
     assert single["n_paired"] == 0 and single["paired_reading"] == "n/a"
