@@ -126,12 +126,15 @@ def _scheme(infos: Mapping[str, FigureInfo], key: str, regime: str) -> Mapping[s
 
 
 def _ci_text(row: Mapping[str, Any] | None, name: str, share: bool) -> str:
-    """One estimate of a side-by-side row as text: a share (``25 % [20, 31]``) or a relative change."""
+    """One estimate of a side-by-side row as text: a share (``25.1 % [20.4, 31.0]``) or a relative change.
+
+    Shares keep one decimal: paired by seed, a share's interval can be narrower than one percent.
+    """
     if row is None or not row["n_seeds"] or not np.isfinite(row[name]):
         return NOT_RUN
     value, low, high = row[name], row[f"{name}_ci_low"], row[f"{name}_ci_high"]
     if share:
-        return f"{100 * value:.0f} %" + (f" [{100 * low:.0f}, {100 * high:.0f}]" if np.isfinite(low) else "")
+        return f"{100 * value:.1f} %" + (f" [{100 * low:.1f}, {100 * high:.1f}]" if np.isfinite(low) else "")
     return stats.format_ci(stats.Estimate(value, low, high, int(row["n_seeds"])), percent=True)
 
 

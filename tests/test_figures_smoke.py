@@ -943,4 +943,4 @@ def test_the_paper_regime_goal_needs_every_seed_for_a_verdict(
     }  # fmt: skip
     infos = {"regimes": FigureInfo("regimes", "", "", "", "", {}, {"rows": [row]})}
     text = _paper_regime_goal(infos, None, 5)
-    assert f"SDQN+ reaches {100 * share:.0f} %" in text and text.endswith(verdict)
+    assert f"SDQN+ reaches {100 * share:.1f} %" in text and text.endswith(verdict)
