@@ -465,10 +465,8 @@ def start_effect(n_episodes: int = len(EVAL_SEEDS)) -> list[dict[str, Any]]:
     rows = []
     for policy in START_POLICIES:
         played = [evaluate(policy, {**DIAGNOSTIC_ENV, "user_start_radius_m": r}, n_episodes) for r in starts]
-        (ccc, pairs), (ccc_rate, pairs_rate) = (
-            [p.throughput_mb for p in played],
-            [p.sum_rate_kbps[:, : int(RECLUSTER_S)].mean() for p in played],  # Δt = 1 s: t < 60 s
-        )
+        ccc, pairs = (p.throughput_mb for p in played)
+        ccc_rate, pairs_rate = (p.sum_rate_kbps[:, : int(RECLUSTER_S)].mean() for p in played)  # Δt = 1 s
         est = stats.statistic_ci((pairs, ccc), stats.ratio_of_means, paired=True)
         rows.append(
             {

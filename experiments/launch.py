@@ -13,6 +13,7 @@ runner.
 
 from __future__ import annotations
 
+import json
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -21,11 +22,21 @@ from experiments.registry import ENV_ID, GENERALIZATION, Budget, RunSpec
 from experiments.results import Run
 
 
-def zoo_env_kwargs(algo: str) -> dict[str, Any]:
-    """The ``env_kwargs`` of ``zoo_configs/<algo>.yml`` (its ``base`` resolved, as training reads it)."""
+def _zoo_section(algo: str) -> dict[str, Any]:
+    """The section of ``zoo_configs/<algo>.yml`` for the env, its ``base`` resolved, as training reads it."""
     from sb3_sdqn.zoo import config_path, read_config
 
-    return dict(read_config(config_path(algo), ENV_ID).get("env_kwargs") or {})
+    return read_config(config_path(algo), ENV_ID)
+
+
+def _json_values(value: Any) -> Any:
+    """``value`` as ``meta.json`` reads it back (tuples as lists)."""
+    return json.loads(json.dumps(value))
+
+
+def zoo_env_kwargs(algo: str) -> dict[str, Any]:
+    """The ``env_kwargs`` of ``zoo_configs/<algo>.yml`` (its ``base`` resolved, as training reads it)."""
+    return dict(_zoo_section(algo).get("env_kwargs") or {})
 
 
 def variant_env_kwargs(spec: RunSpec, seed: int | None) -> dict[str, Any]:
@@ -58,12 +69,10 @@ def run_scenario(env_kwargs: Mapping[str, Any]) -> dict[str, Any]:
     later change of a default would leave its results stale unseen (the campaign compares the two).
     """
     import dataclasses
-    import json
 
     from envs.uav_noma.config import ScenarioConfig
 
-    fields = dataclasses.asdict(ScenarioConfig.from_mapping(env_kwargs))
-    return json.loads(json.dumps(fields))  # tuples as lists: what meta.json reads back
+    return _json_values(dataclasses.asdict(ScenarioConfig.from_mapping(env_kwargs)))
 
 
 HYPERPARAMETERS_LEFT_OUT = ("env_kwargs", "n_timesteps")
@@ -81,13 +90,8 @@ def run_hyperparameters(spec: RunSpec, budget: Budget) -> dict[str, Any] | None:
     """
     if spec.kind != "train":
         return None
-    import json
-
-    from sb3_sdqn.zoo import config_path, read_config
-
-    section = read_config(config_path(spec.algo), ENV_ID)
-    kept = {k: v for k, v in section.items() if k not in HYPERPARAMETERS_LEFT_OUT}
-    return json.loads(json.dumps({**kept, **budget.params.get(spec.algo, {}), **spec.params}))
+    kept = {k: v for k, v in _zoo_section(spec.algo).items() if k not in HYPERPARAMETERS_LEFT_OUT}
+    return _json_values({**kept, **budget.params.get(spec.algo, {}), **spec.params})
 
 
 def turns_per_episode(env_kwargs: Mapping[str, Any]) -> int:
