@@ -26,7 +26,7 @@ from experiments.registry import (
     figure_id,
     in_regime,
 )
-from experiments.results import Results, Run
+from experiments.results import Results, Run, read_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER_ITEMS = [*(figure_id(f, PAPER_REGIME) for f in REGIME_FIGURES), figure_id("F7", PAPER_REGIME)]
@@ -138,26 +138,19 @@ STAGED = ROOT / "results" / "regen-r150"
 """The generalization regime redone at the default start, staged until every run is (MODEL.md §13.2)."""
 
 
-def _staged_runs() -> list[Run]:
-    metas = (
-        json.loads((done.parent / "meta.json").read_text()) for done in sorted(STAGED.glob("*/*/seed*/DONE"))
-    )
-    return [Run(SPECS[f"{m['figure']}/{m['variant']}"], int(m["seed"])) for m in metas]
-
-
 def test_a_staged_run_is_its_committed_twin_at_the_default_start(monkeypatch: pytest.MonkeyPatch) -> None:
     """Each run in results/regen-r150/ is what the campaign makes once the pin is dropped, and differs from
     what it makes today only in the start; its command trains it on main as it is; the report never reads
     it, and the folder's README counts it."""
-    runs = _staged_runs()
+    runs = [Run(SPECS[key], r.seed) for key, staged in Results.load(STAGED).runs.items() for r in staged]
     if not runs:
         pytest.skip("nothing staged")
     pinned = registry.GENERALIZATION_REGIME_ENV["user_start_radius_m"]
     for run in runs:
         assert run.spec.regime == GENERALIZATION and "user_start_radius_m" not in run.spec.env_kwargs
         assert campaign.scenario_changes(run, PAPER, STAGED) == {"user_start_radius_m": (150.0, pinned)}
-        spec = json.loads((run.folder(STAGED) / "spec.json").read_text())
-        assert "user_start_radius_m" not in spec.get("train_command", "")  # scripted runs have none
+        command = read_spec(run.folder(STAGED)).get("train_command", "")  # scripted runs have none
+        assert "user_start_radius_m" not in command
     monkeypatch.setattr(registry, "GENERALIZATION_REGIME_ENV", {})
     assert all(campaign.scenario_changes(run, PAPER, STAGED) == {} for run in runs)
     assert STAGED.name not in Results.load(ROOT / "results").other_budgets()
