@@ -18,6 +18,7 @@ trains, plots or writes a file.
 
 from __future__ import annotations
 
+import json
 import statistics
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
@@ -447,10 +448,20 @@ def _eval_episodes(budget: Mapping[str, Any]) -> tuple[str, int]:
     return budget.get("eval_set", "evaluation"), budget["n_eval_episodes"]
 
 
+def _scenarios(runs: Sequence[RunData]) -> set[str]:
+    """The distinct scenarios (``meta.json``'s ``scenario``, as JSON) that ``runs`` played."""
+    return {json.dumps(run.meta.get("scenario"), sort_keys=True) for run in runs}
+
+
 def budget_table(results: Results, others: Mapping[str, Results] | None = None) -> pd.DataFrame:
     """Each SDQN+ configuration trained at another budget kept inside this folder (``others``, by default
     :meth:`Results.other_budgets`), at that budget and at this folder's, against this folder's greedy:
-    only budgets evaluated on the same episodes. Rows: SDQN+ itself first, then by variant and episodes.
+    only budgets evaluated on the same episodes, and only runs that played the scenario (``meta.json``'s
+    ``scenario``) this folder's runs of the configuration played. Rows: SDQN+ itself first, then by variant
+    and episodes.
+
+    Why the scenario: a run kept from before a default changed (the users' start, MODEL.md §13.2) would
+    otherwise be read as a longer budget of a configuration it no longer is.
     """
     columns = ["budget", "episodes", *share_row(SDQN_PLUS, [], []).keys()]
     greedy, own = results.get(GREEDY), results.budget()
@@ -462,8 +473,9 @@ def budget_table(results: Results, others: Mapping[str, Results] | None = None) 
     by_episodes = sorted((results, *same), key=lambda found: found.budget()["episodes"])
     rows = []
     for key in sorted(longer, key=lambda k: (k != SDQN_PLUS, F7_LEARNED.index(k))):
+        played = _scenarios(results.get(key))
         for found in by_episodes:
-            if runs := found.get(key):
+            if (runs := found.get(key)) and (found is results or not played or _scenarios(runs) == played):
                 budget = found.budget()
                 row = {"budget": budget["name"], "episodes": budget["episodes"]}
                 rows.append({**row, **share_row(key, runs, greedy)})

@@ -12,6 +12,7 @@ import json
 import math
 import os
 import re
+import shutil
 import socket
 import subprocess
 import sys
@@ -786,7 +787,9 @@ def test_ladder_verdict_says_when_a_harder_rung_passes_an_easier_failing_one() -
     assert _ladder_verdict("x", [row("L0", 0, seeds=0), row("L3", 0.85)]).endswith("; not run yet: L0.")
 
 
-def _done_run(root: Path, key: str, seed: int, budget: dict, curve: list[float]) -> None:
+def _done_run(
+    root: Path, key: str, seed: int, budget: dict, curve: list[float], scenario: dict | None = None
+) -> None:
     """A finished run on disk: its evaluation curve (2 episodes per point, one per evaluation episode)."""
     figure, variant = key.split("/")
     folder = root / figure / variant / f"seed{seed}"
@@ -795,7 +798,8 @@ def _done_run(root: Path, key: str, seed: int, budget: dict, curve: list[float])
     table = {"episode": episodes, "mean_throughput_mb": curve}
     table |= {f"seed{10000 + i}": curve for i in range(2)}
     pd.DataFrame(table).to_csv(folder / "eval_curve.csv", index=False)
-    mark_done(folder, {"figure": figure, "variant": variant, "seed": seed, "budget": budget})
+    meta = {"figure": figure, "variant": variant, "seed": seed, "budget": budget}
+    mark_done(folder, meta | ({} if scenario is None else {"scenario": scenario}))
 
 
 def test_longer_budgets_sit_inside_the_results_folder_and_share_its_greedy(tmp_path: Path) -> None:
@@ -839,6 +843,28 @@ def test_budget_table_pairs_each_longer_configuration_with_its_own_paper_runs(tm
     assert table["variant"].tolist() == [candidate, candidate]
     assert table["budget"].tolist() == ["paper", "episodes400"]
     assert table["final_mb"].tolist() == pytest.approx([5.0, 6.0])
+
+
+def test_budget_table_leaves_out_longer_runs_of_another_scenario(tmp_path: Path) -> None:
+    """A 400-episode run made before the default start changed (users on the CCC) is no row beside 300-episode
+    runs made in the paper's pairs; with the same start it is."""
+    from experiments.metrics import budget_table
+
+    paper = {"name": "paper", "episodes": 300, "eval_set": "evaluation", "n_eval_episodes": 2}
+    longer = {**paper, "name": "episodes400", "episodes": 400}
+    pairs, ccc = {"user_start_radius_m": 150.0}, {"user_start_radius_m": 0.0}
+    _done_run(tmp_path, registry.GREEDY, 0, paper, [10.0], pairs)
+    _done_run(tmp_path, registry.SDQN_PLUS, 0, paper, [1.0, 4.0, 8.0], pairs)
+    _done_run(tmp_path / "episodes400", registry.SDQN_PLUS, 0, longer, [1.0, 4.0, 9.0], ccc)
+    assert budget_table(Results.load(tmp_path))["budget"].tolist() == ["paper"]
+
+    _done_run(tmp_path / "episodes400", registry.SDQN_PLUS, 1, longer, [1.0, 4.0, 9.0], pairs)
+    table = budget_table(Results.load(tmp_path))  # seed 0 (CCC) and seed 1 (pairs): not one scenario
+    assert table["budget"].tolist() == ["paper"]
+    shutil.rmtree(tmp_path / "episodes400" / registry.SDQN_PLUS / "seed0")
+    table = budget_table(Results.load(tmp_path))
+    assert table["budget"].tolist() == ["paper", "episodes400"]
+    assert table["final_mb"].tolist() == pytest.approx([8.0, 9.0])
 
 
 def test_removal_table_pairs_each_removal_with_sdqn_plus_on_the_same_seeds(tmp_path: Path) -> None:
