@@ -8,17 +8,34 @@ recorded with the code before the speed work of issue 14 (commit fb2e978); a cha
 changed trajectory, i.e. a behaviour change, not a tolerance problem. They were recorded while users
 started on the CCC by default, so every config but ``paper_start_scenario`` keeps that start
 (:data:`RECORDED_START`); ``default`` is the default scenario apart from it.
+
+The trajectory digests hold bit-exact floats, and numpy's transcendental loops (log, exp, power, ...)
+round some results differently (in the last bits) on its AVX-512 code paths than on its AVX2 ones. They were recorded on
+AVX2, so they are computed in a subprocess with numpy's dispatch capped there (:data:`SIMD_CAP`): on an
+AVX-512 machine the same code otherwise gives other digests for the same behaviour.
 """
 
 from __future__ import annotations
 
 import hashlib
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+try:  # numpy's own record of the SIMD code paths it found and dispatches to (numpy ≥ 2; 1.26: numpy.core)
+    from numpy._core._multiarray_umath import __cpu_dispatch__, __cpu_features__
+except ImportError:  # pragma: no cover
+    from numpy.core._multiarray_umath import __cpu_dispatch__, __cpu_features__
+
 from envs.uav_noma.env import UAVNomaEnv
 
+SIMD_CAP = "X86_V3"
+"""numpy's dispatch level the trajectory digests were recorded on (AVX2, x86-64-v3)."""
 TURNS = 2000
 SEED = 7
 RECORDED_START = {"user_start_radius_m": 0.0}
@@ -90,19 +107,33 @@ def losses_digest() -> str:
     return hashlib.sha256(np.array(training_losses(0), np.float64).tobytes()).hexdigest()
 
 
+@pytest.fixture(scope="module")
+def capped_digests() -> dict[str, str]:
+    """Every config's trajectory digest, computed in a subprocess with numpy's SIMD dispatch capped."""
+    if not __cpu_features__.get(SIMD_CAP):
+        pytest.skip(f"the digests were recorded on numpy's {SIMD_CAP} code paths, which this CPU lacks")
+    above = " ".join(f for f in __cpu_dispatch__ if f != SIMD_CAP)
+    env = {**os.environ, "NPY_DISABLE_CPU_FEATURES": above}
+    done = subprocess.run(
+        [sys.executable, __file__, "--trajectories"], env=env, capture_output=True, text=True, check=True
+    )
+    return json.loads(done.stdout)
+
+
 @pytest.mark.parametrize("name", sorted(CONFIGS))
-def test_trajectory_is_unchanged(name: str) -> None:
-    assert trajectory_digest(CONFIGS[name]) == EXPECTED[name]
+def test_trajectory_is_unchanged(name: str, capped_digests: dict[str, str]) -> None:
+    assert capped_digests[name] == EXPECTED[name]
 
 
 def test_training_losses_are_unchanged() -> None:
     assert losses_digest() == EXPECTED["losses"]
 
 
-if __name__ == "__main__":  # print the digests of this code (to record them)
-    import sys
-
-    sys.path.insert(0, __file__.rsplit("/", 1)[0])
+if __name__ == "__main__":  # print the digests of this code (to record them: run with the SIMD cap)
+    sys.path.insert(0, str(Path(__file__).parent))
+    if sys.argv[1:] == ["--trajectories"]:  # for capped_digests: JSON on stdout
+        print(json.dumps({name: trajectory_digest(CONFIGS[name]) for name in CONFIGS}))
+        sys.exit(0)
     for name in sorted(CONFIGS):
         print(f"    {name!r}: {trajectory_digest(CONFIGS[name])!r},")
     print(f"    'losses': {losses_digest()!r},")
