@@ -10,9 +10,10 @@ started on the CCC by default, so every config but ``paper_start_scenario`` keep
 (:data:`RECORDED_START`); ``default`` is the default scenario apart from it.
 
 The trajectory digests hold bit-exact floats, and numpy's transcendental loops (log, exp, power, ...)
-round some results differently (in the last bits) on its AVX-512 code paths than on its AVX2 ones. They were recorded on
-AVX2, so they are computed in a subprocess with numpy's dispatch capped there (:data:`SIMD_CAP`): on an
-AVX-512 machine the same code otherwise gives other digests for the same behaviour.
+round some results differently (in the last bits) on its AVX-512 code paths than on its AVX2 ones. They
+were recorded on AVX2, so they are computed in a subprocess with numpy's dispatch capped there
+(:data:`SIMD_CAP`): on an AVX-512 machine the same code otherwise gives other digests for the same
+behaviour.
 """
 
 from __future__ import annotations
