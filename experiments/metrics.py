@@ -456,7 +456,7 @@ def _scenarios(runs: Sequence[RunData]) -> set[str]:
 def budget_table(results: Results, others: Mapping[str, Results] | None = None) -> pd.DataFrame:
     """Each SDQN+ configuration trained at another budget kept inside this folder (``others``, by default
     :meth:`Results.other_budgets`), at that budget and at this folder's, against this folder's greedy:
-    only budgets evaluated on the same episodes, and only runs that played the scenario (``meta.json``'s
+    only budgets evaluated on the same episodes, and only runs that each played a scenario (``meta.json``'s
     ``scenario``) this folder's runs of the configuration played. Rows: SDQN+ itself first, then by variant
     and episodes.
 
@@ -475,7 +475,7 @@ def budget_table(results: Results, others: Mapping[str, Results] | None = None) 
     for key in sorted(longer, key=lambda k: (k != SDQN_PLUS, F7_LEARNED.index(k))):
         played = _scenarios(results.get(key))
         for found in by_episodes:
-            if (runs := found.get(key)) and (found is results or not played or _scenarios(runs) == played):
+            if (runs := found.get(key)) and (found is results or not played or _scenarios(runs) <= played):
                 budget = found.budget()
                 row = {"budget": budget["name"], "episodes": budget["episodes"]}
                 rows.append({**row, **share_row(key, runs, greedy)})
