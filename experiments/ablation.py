@@ -54,8 +54,11 @@ from experiments.registry import GENERALIZATION_REGIME_ENV, SDQN_BANDIT
 from experiments.results import played_env_kwargs, read_spec, write_csv
 
 DIAGNOSTIC_ENV = dict(GENERALIZATION_REGIME_ENV)
-"""The env of the diagnostics here: the generalization regime's (users start on the CCC), the one their
-tables in docs/ were measured on."""
+"""The env of the diagnostics here: the generalization regime's (the default start, the paper's pairs), the
+one their tables in docs/ were measured on."""
+CCC_START_M = 0.0
+"""``user_start_radius_m`` with every user on the CCC: the start :func:`start_effect` compares with the
+paper's (the default until 2026-12-22, MODEL.md §3.3)."""
 
 SDQN_PLUS_BLOCKS = [[7, 1], [7, 3], [7, 9], [7, 9], [7, 9]]
 """Moves × gears per cluster-size block (zoo_configs/sdqn_plus.yml's ``action_blocks``)."""
@@ -456,12 +459,13 @@ START_POLICIES = ("greedy", "circular", "random")
 
 def start_effect(n_episodes: int = len(EVAL_SEEDS)) -> list[dict[str, Any]]:
     """The users' start alone: the scripted references on the generalization regime's evaluation
-    episodes with users on the CCC (its pin) and in the paper's three pairs, episode by episode.
+    episodes with users on the CCC and in the paper's three pairs, episode by episode.
 
-    Why: the two regimes differ in the scenario and in the start (MODEL.md §13.2); this measures the
-    start's share on policies that do not learn. The ratio is paired by episode (same map, same seed).
+    Why: the default start changed from the CCC to the pairs on 2026-12-22 (MODEL.md §13.2), so runs made
+    before and after differ in it; this measures what the start alone does to policies that do not learn.
+    The ratio is paired by episode (same map, same seed).
     """
-    starts = (DIAGNOSTIC_ENV["user_start_radius_m"], PAPER_USER_START_RADIUS_M)
+    starts = (CCC_START_M, PAPER_USER_START_RADIUS_M)
     rows = []
     for policy in START_POLICIES:
         played = [evaluate(policy, {**DIAGNOSTIC_ENV, "user_start_radius_m": r}, n_episodes) for r in starts]

@@ -85,8 +85,8 @@ REGIME_TEXT = {
     f"users start as the paper's, in three pairs {PAPER_USER_START_RADIUS_M:g} m from the CCC "
     f"(user_start_radius_m = {PAPER_USER_START_RADIUS_M:g}), so the first interval serves 2 users per UAV",
     GENERALIZATION: "destinations redrawn every episode; each evaluation episode on a map of its own, never "
-    "trained on; every user starts on the CCC (user_start_radius_m = 0, the default when these runs were "
-    "made), so the first interval serves cluster sizes (0, 2, 4)",
+    "trained on; users start as in the paper regime, in three pairs "
+    f"{PAPER_USER_START_RADIUS_M:g} m from the CCC, the default start",
 }
 """What each regime fixes and what it draws, for captions and the report."""
 PAIRING_TEXT = {
@@ -113,13 +113,12 @@ PAPER_REGIME_ENV = {"user_start_radius_m": PAPER_USER_START_RADIUS_M}
 
 Why in the regime, not only in the default: the paper regime is the authors' set-up, and theirs serves
 "2 users each" in the first 60 s, whatever a later default becomes."""
-GENERALIZATION_REGIME_ENV = {"user_start_radius_m": 0.0}
-"""The start the generalization regime's results were measured with: every user on the CCC (MODEL.md
-§3.3), the default until 2026-12-22, when it became the paper's (:data:`PAPER_USER_START_RADIUS_M`).
+GENERALIZATION_REGIME_ENV: dict[str, Any] = {}
+"""What the generalization regime sets besides its variant's env: nothing, so users start at the default,
+the paper's three pairs (:data:`PAPER_USER_START_RADIUS_M`, MODEL.md §3.3, §13.2).
 
-Why pinned: its ~240 committed runs (~20 CPU-hours) then keep their scenario, so none is stale and
-every row says what it measured. To regenerate them with the default start: drop the pin and run
-``python -m experiments.campaign --rerun-stale`` (MODEL.md §13.2)."""
+History: its runs were made with every user on the CCC (r = 0), the default until 2026-12-22; it pinned
+r = 0 from then until all 220 of them were redone at r = 150, so none was ever stale (MODEL.md §13.2)."""
 
 
 def regime_env_kwargs(regime: str, seed: int | None) -> dict[str, Any]:
@@ -131,6 +130,12 @@ def regime_env_kwargs(regime: str, seed: int | None) -> dict[str, Any]:
     if regime == PAPER_REGIME:
         return {"scenario_seed": scenario_seed(seed), **PAPER_REGIME_ENV}
     return dict(GENERALIZATION_REGIME_ENV)
+
+
+def regime_start_m(regime: str) -> float:
+    """``user_start_radius_m`` (m) a regime's runs play unless their variant sets one: the regime's own
+    value, else the default start (:data:`PAPER_USER_START_RADIUS_M`)."""
+    return float(regime_env_kwargs(regime, 0).get("user_start_radius_m", PAPER_USER_START_RADIUS_M))
 
 
 def _check_regime(regime: str) -> None:

@@ -58,6 +58,7 @@ from experiments.registry import (
     budget_text,
     figure_id,
     in_regime,
+    regime_start_m,
     split_key,
 )
 from experiments.results import SPEC, FigureInfo, Results, RunData, read_campaign_log, read_rows, read_spec
@@ -241,9 +242,15 @@ def _regimes_paragraph(
     )
     gain = {r: _ci_text(_scheme(infos, SDQN, r), "learning_gain", share=False) for r in REGIMES}
     share = {r: _ci_text(_scheme(infos, SDQN, r), "share_of_greedy", share=True) for r in REGIMES}
+    starts_differ = regime_start_m(PAPER_REGIME) != regime_start_m(GENERALIZATION)
+    differ_in = (
+        "in the scenario, and in where users start (the paper regime's three pairs against the "
+        "generalization regime's users on the CCC)"
+        if starts_differ
+        else "in the scenario alone (users start in the paper's three pairs in both)"
+    )
     lines.append(
-        "Why they can differ: the regimes differ in the scenario, and in where users start (the paper "
-        "regime's three pairs against the generalization regime's users on the CCC). In one fixed "
+        f"Why they can differ: the regimes differ {differ_in}. In one fixed "
         "scenario a network can tie good actions to its own position and the CSI, memorizing where its "
         "users drive; across unseen maps the state of eq. 22, which holds no user geometry, cannot tell "
         "it where they go. "
@@ -252,7 +259,7 @@ def _regimes_paragraph(
         f"throughput in the same regime: {share[PAPER_REGIME]} and {share[GENERALIZATION]} (the table "
         '"The regimes side by side" below T1).'
     )
-    lines += _start_effect_lines(docs_dir)
+    lines += _start_effect_lines(docs_dir, starts_differ)
     return [" ".join(lines), ""]
 
 
@@ -260,8 +267,9 @@ GREEDY_POLICY = "greedy"
 """The scripted policy the start-effect rows take shares of."""
 
 
-def _start_effect_lines(docs_dir: Path | None) -> list[str]:
-    """The start's share of the regimes' difference (``python -m experiments.ablation --start-effect``)."""
+def _start_effect_lines(docs_dir: Path | None, starts_differ: bool = True) -> list[str]:
+    """What the users' start alone does (``python -m experiments.ablation --start-effect``): a share of the
+    regimes' difference while their starts differ, else why runs made before the default changed differ."""
     rows = None if docs_dir is None else _diagnostic_rows(docs_dir, "start_effect.csv")
     if not rows:
         return []
@@ -280,16 +288,18 @@ def _start_effect_lines(docs_dir: Path | None) -> list[str]:
         for r in rows
         if greedy is not None and r is not greedy
     ]
+    since = "" if starts_differ else " (the default since 2026-12-22)"
+    comparable = "across the regimes" if starts_differ else "between runs with users on the CCC and in pairs"
+    share_text = (
+        f", and a share of greedy moves with the start too: {', '.join(shares)} (on the CCC → in pairs)"
+        if shares
+        else ""
+    )
     return [
         "The start alone, on the generalization regime's evaluation episodes with users in the paper's "
-        "pairs instead of on the CCC (scripted references, paired by episode; `python -m "
+        f"pairs{since} instead of on the CCC (scripted references, paired by episode; `python -m "
         "experiments.ablation --start-effect`, data [`figures/start_effect.csv`](figures/start_effect.csv)): "
-        f"{', '.join(changes)}. So throughputs in Mb are not comparable across the regimes"
-        + (
-            f", and a share of greedy moves with the start too: {', '.join(shares)} (on the CCC → in pairs)."
-            if shares
-            else "."
-        )
+        f"{', '.join(changes)}. So throughputs in Mb are not comparable {comparable}{share_text}."
     ]
 
 

@@ -187,3 +187,7 @@ def test_report_reads_the_start_effect_rows(tmp_path: Path):
     (line,) = _start_effect_lines(tmp_path)
     assert "greedy +25.0 % [+10.0, +40.0], circular +25.0 % [+20.0, +30.0]" in line
     assert "circular's share 25.0 → 25.0 %" in line
+    assert "not comparable across the regimes" in line  # their starts differ (the default here)
+    (line,) = _start_effect_lines(tmp_path, starts_differ=False)  # both regimes start users in pairs
+    assert "pairs (the default since 2026-12-22) instead of on the CCC" in line
+    assert "not comparable between runs with users on the CCC and in pairs, and a share" in line

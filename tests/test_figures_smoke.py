@@ -237,8 +237,7 @@ def test_runs_record_their_resolved_scenario(smoke: dict) -> None:
     assert set(spec["scenario"]) == set(ScenarioConfig.field_names())
     assert meta["scenario"] == spec["scenario"] == launch.run_scenario(spec["env_kwargs"])
     assert spec["scenario"]["scenario_seed"] == ScenarioConfig().scenario_seed  # a default
-    pinned = registry.GENERALIZATION_REGIME_ENV["user_start_radius_m"]  # users on the CCC, as measured
-    assert spec["scenario"]["user_start_radius_m"] == pinned
+    assert spec["scenario"]["user_start_radius_m"] == registry.regime_start_m(registry.GENERALIZATION)
     # and the hyperparameters it trained with: the YAML's, with the smoke budget's overrides on top
     assert meta["hyperparameters"] == spec["hyperparameters"] == launch.run_hyperparameters(run.spec, SMOKE)
     assert spec["hyperparameters"]["learning_starts"] == SMOKE.params["sdqn"]["learning_starts"]
@@ -314,30 +313,32 @@ def test_record_scenario_fills_only_runs_that_recorded_none(smoke: dict, tmp_pat
     assert campaign.record_scenarios([run], SMOKE, copy) == 0  # a recorded scenario is never rewritten
 
 
-def test_refresh_commands_gives_an_old_run_the_command_of_its_scenario(smoke: dict, tmp_path: Path) -> None:
-    """A run made before the generalization regime pinned its start (spec without the pin, as the
-    committed runs were) gets the command that trains its scenario today; a stale run is refused."""
+def test_refresh_commands_gives_an_old_run_the_command_of_its_scenario(
+    smoke: dict, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A run made before its regime pinned a start (its spec names none, as the generalization regime's
+    runs were when it pinned r = 0) gets the command that trains its scenario today; a stale run is
+    refused. The pin here is the default start, so the smoke run's scenario stays what it played."""
     import shutil
 
     (run,) = campaign.select_runs(["F1"], SMOKE, 1, 1, ["sdqn"])
     copy = tmp_path / "results"
     shutil.copytree(run.folder(smoke["results"]), run.folder(copy), ignore=shutil.ignore_patterns("logs"))
     folder = run.folder(copy)
-    spec = json.loads((folder / results.SPEC).read_text())
-    today = dict(spec)
-    at = spec["train_argv"].index("--env-kwargs")
-    assert spec["train_argv"][at + 1 : at + 3] == ["duration_s:10.0", "user_start_radius_m:0.0"]
-    old_argv = spec["train_argv"][: at + 2] + spec["train_argv"][at + 3 :]  # the pin's token dropped
-    old = {**spec, "env_kwargs": {"duration_s": 10.0}, "train_argv": old_argv, "train_command": "old"}
-    results.write_spec(folder, old)
+    old = json.loads((folder / results.SPEC).read_text())
+    assert "user_start_radius_m" not in old["train_command"]
+    start = {"user_start_radius_m": registry.regime_start_m(registry.GENERALIZATION)}
+    monkeypatch.setattr(registry, "GENERALIZATION_REGIME_ENV", start)
     assert campaign.refresh_commands([run], SMOKE, copy) == 1
     refreshed = json.loads((folder / results.SPEC).read_text())
-    assert refreshed["env_kwargs"] == today["env_kwargs"]
-    assert campaign._argv_here(refreshed) == campaign._argv_here(today)  # the log folder names the copy
-    assert "user_start_radius_m:0.0" in refreshed["train_command"]
+    assert refreshed["env_kwargs"] == {**old["env_kwargs"], **start}
+    assert "--env-kwargs duration_s:10.0 user_start_radius_m:150.0 " in refreshed["train_command"]
+    assert {k: v for k, v in refreshed.items() if k not in campaign.COMMAND_KEYS} == {
+        k: v for k, v in old.items() if k not in campaign.COMMAND_KEYS
+    }
     assert campaign.refresh_commands([run], SMOKE, copy) == 0  # today's already
     _edit_meta(folder, lambda meta: meta["scenario"].update(user_start_radius_m=42.0))
-    with pytest.raises(SystemExit, match=r"user_start_radius_m 42\.0 → 0\.0"):
+    with pytest.raises(SystemExit, match=r"user_start_radius_m 42\.0 → 150\.0"):
         campaign.refresh_commands([run], SMOKE, copy)
 
 
@@ -515,20 +516,16 @@ def test_train_kwargs_are_dicts_and_keep_the_yaml_env_kwargs(tmp_path: Path) -> 
 
     run = Run(registry.SPECS["F3/mutual"], seed=3)
     kwargs = launch.train_kwargs(run, SMOKE, Path("logs"))
-    assert kwargs["env_kwargs"] == {"duration_s": 10.0, **registry.GENERALIZATION_REGIME_ENV}
+    assert kwargs["env_kwargs"] == {"duration_s": 10.0}  # the generalization regime adds nothing
     assert kwargs["hyperparams"]["learning_starts"] == 20
     assert kwargs["seed"] == 3 and kwargs["n_timesteps"] == 60  # 2 episodes × 10 steps × 3 UAVs
     assert kwargs["extra_args"][:2] == ["--eval-freq", "-1"]
-    pinned = registry.GENERALIZATION_REGIME_ENV
-    assert launch.run_env_kwargs(run.spec, SMOKE) == {"equal_clusters": True, "duration_s": 10.0, **pinned}
+    assert launch.run_env_kwargs(run.spec, SMOKE) == {"equal_clusters": True, "duration_s": 10.0}
     spec = launch.make_spec_json(run, SMOKE, tmp_path)
     assert json.loads(json.dumps(spec))["train"] == spec["train"]  # spec.json holds them as they are
     assert parse_cli(spec["train_argv"]) == parse_cli(RunConfig(**spec["train"]).argv())
     assert spec["train_command"].startswith("python -m sb3_sdqn.train --algo mutual --env UAVNoma-v0")
-    assert (
-        "--env-kwargs duration_s:10.0 user_start_radius_m:0.0 -params learning_starts:20 batch_size:16"
-        in spec["train_command"]
-    )
+    assert "--env-kwargs duration_s:10.0 -params learning_starts:20 batch_size:16" in spec["train_command"]
     paper = launch.train_argv(Run(registry.SPECS["F1/sdqn_lr0.01"], 0), registry.PAPER, Path("logs"))
     assert paper[paper.index("--n-timesteps") + 1] == "162000"  # 300 × 180 × 3
     assert paper[paper.index("--save-freq") + 1] == "5400"  # every 10 episodes

@@ -26,7 +26,7 @@ from experiments.registry import (
     figure_id,
     in_regime,
 )
-from experiments.results import Results, Run, read_spec
+from experiments.results import Results, Run
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER_ITEMS = [*(figure_id(f, PAPER_REGIME) for f in REGIME_FIGURES), figure_id("F7", PAPER_REGIME)]
@@ -71,7 +71,7 @@ def test_sdqn_plus_has_a_paper_regime_twin_beside_greedy() -> None:
         "scenario_seed": 1003,
         "user_start_radius_m": 150.0,  # the paper's start: 2 users per UAV in the first interval
     }
-    assert SPECS[registry.SDQN_PLUS].seed_env_kwargs(3) == registry.GENERALIZATION_REGIME_ENV
+    assert SPECS[registry.SDQN_PLUS].seed_env_kwargs(3) == registry.GENERALIZATION_REGIME_ENV == {}
 
 
 def test_each_training_seed_has_its_own_scenario_shared_by_every_variant() -> None:
@@ -98,8 +98,8 @@ def test_scripted_references_run_once_per_scenario_in_the_paper_regime() -> None
 
 
 def test_the_generalization_regime_keys_and_runs_are_unchanged() -> None:
-    """Nothing already computed moves: the old keys, their folders, no scenario_seed in their env, and
-    users on the CCC (their start when they ran, pinned since the default start became the paper's)."""
+    """Nothing already computed moves: the old keys, their folders, no scenario_seed in their env, and the
+    default start (users in the paper's pairs; r = 0 was pinned until the regime was redone at r = 150)."""
     assert (registry.SDQN, registry.GREEDY, registry.SDQN_CHANNEL_PAPER) == (
         "F1/sdqn",
         "F5/greedy",
@@ -109,11 +109,7 @@ def test_the_generalization_regime_keys_and_runs_are_unchanged() -> None:
     for spec in registry.RUNS:
         if spec.regime == GENERALIZATION:
             assert "@" not in spec.key and "scenario_seed" not in spec.env_kwargs
-            assert (
-                spec.seed_env_kwargs(3)
-                == spec.seed_env_kwargs(None)
-                == {"user_start_radius_m": 0.0, **spec.env_kwargs}
-            )
+            assert spec.seed_env_kwargs(3) == spec.seed_env_kwargs(None) == spec.env_kwargs
     assert Run(SPECS[registry.SDQN], 2).folder(Path("results")) == Path("results/F1/sdqn/seed2")
     twin = Run(SPECS[in_regime(registry.SDQN, PAPER_REGIME)], 2)
     assert twin.folder(Path("results")) == Path("results/F1/sdqn@paper/seed2")
@@ -121,7 +117,7 @@ def test_the_generalization_regime_keys_and_runs_are_unchanged() -> None:
 
 def test_a_committed_runs_spec_is_what_the_launcher_writes_today() -> None:
     """A committed generalization-regime run: its scenario and training command are what would be run
-    today (the command names the start the regime pins, users on the CCC: ``--refresh-commands``)."""
+    today (the default start, which the command does not name)."""
     folder = ROOT / "results" / "F1" / "sdqn_lr0.01" / "seed0"
     if not (folder / "spec.json").is_file():
         pytest.skip("no committed run of it")
@@ -130,31 +126,22 @@ def test_a_committed_runs_spec_is_what_the_launcher_writes_today() -> None:
     for name in ("env_kwargs", "turns_per_episode", "params"):
         assert spec[name] == committed[name]
     assert spec["scenario"] == json.loads((folder / "meta.json").read_text())["scenario"]
-    assert "--env-kwargs user_start_radius_m:0.0 " in committed["train_command"]
+    assert spec["scenario"]["user_start_radius_m"] == registry.regime_start_m(GENERALIZATION) == 150.0
+    assert "user_start_radius_m" not in committed["train_command"]
     assert campaign._argv_here(spec) == campaign._argv_here(committed)  # -f names the machine that ran it
 
 
-STAGED = ROOT / "results" / "regen-r150"
-"""The generalization regime redone at the default start, staged until every run is (MODEL.md §13.2)."""
-
-
-def test_a_staged_run_is_its_committed_twin_at_the_default_start(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Each run in results/regen-r150/ is what the campaign makes once the pin is dropped, and differs from
-    what it makes today only in the start; its command trains it on main as it is; the report never reads
-    it, and the folder's README counts it."""
-    runs = [Run(SPECS[key], r.seed) for key, staged in Results.load(STAGED).runs.items() for r in staged]
-    if not runs:
-        pytest.skip("nothing staged")
-    pinned = registry.GENERALIZATION_REGIME_ENV["user_start_radius_m"]
-    for run in runs:
-        assert run.spec.regime == GENERALIZATION and "user_start_radius_m" not in run.spec.env_kwargs
-        assert campaign.scenario_changes(run, PAPER, STAGED) == {"user_start_radius_m": (150.0, pinned)}
-        command = read_spec(run.folder(STAGED)).get("train_command", "")  # scripted runs have none
-        assert "user_start_radius_m" not in command
-    monkeypatch.setattr(registry, "GENERALIZATION_REGIME_ENV", {})
-    assert all(campaign.scenario_changes(run, PAPER, STAGED) == {} for run in runs)
-    assert STAGED.name not in Results.load(ROOT / "results").other_budgets()
-    assert f"**{len(runs)} of " in (STAGED / "README.md").read_text()
+def test_both_regimes_start_users_in_the_paper_pairs() -> None:
+    """The generalization regime sets no start of its own: the default, as the paper regime's (MODEL.md
+    §13.2); every committed run of it was made so (none stale), and the staging folder is gone."""
+    assert registry.regime_start_m(GENERALIZATION) == registry.regime_start_m(PAPER_REGIME) == 150.0
+    results = ROOT / "results"
+    runs = [Run(SPECS[key], r.seed) for key, done in Results.load(results).runs.items() for r in done]
+    general = [run for run in runs if run.spec.regime == GENERALIZATION]
+    if not general:
+        pytest.skip("no committed run")
+    assert [run.name for run in general if campaign.scenario_changes(run, PAPER, results)] == []
+    assert not (results / "regen-r150").exists()
 
 
 def test_paper_regime_spec_carries_the_scenario_in_training_and_evaluation() -> None:
