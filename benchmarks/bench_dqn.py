@@ -6,14 +6,16 @@ the timed steps all train. SB3's DQN ignores the masks but reads ``"obs"`` throu
 ``ObsKeysExtractor``, so the networks are identical; the raw loop is what a hand-written masked DQN
 costs: masked ε-greedy selection, a numpy ring buffer, the masked Bellman target, one Adam step.
 All three use Adam's fused kernel (MaskedDQNPolicy's default), so the ratios measure the libraries'
-own overhead; a fourth row, MaskedSharedDQN with PyTorch's default Adam, shows what the fused
+own overhead. A fourth row, MaskedSharedDQN with PyTorch's default Adam, shows what the fused
 kernel saves, and a fifth, MaskedSharedDQN with SB3's ``DictReplayBuffer``, what its default
 ``LeanDictReplayBuffer`` saves (neither a goal).
 
 Ratios come from ONE run: the learners take turns in rounds (A B C A B C ...) and each one's time is
 summed over its rounds, so a change in machine load hits all three alike.
-Goals: MaskedSharedDQN ÷ SB3 DQN ≥ 0.9, MaskedSharedDQN ÷ raw torch loop ≥ 0.8 (steps/s). On a
-miss, a cProfile of MaskedSharedDQN says where its time goes (``--profile`` forces it).
+Goals: MaskedSharedDQN ÷ SB3 DQN ≥ 0.9, MaskedSharedDQN ÷ raw torch loop ≥ 0.8 (steps/s), and the
+paper run projected from MaskedSharedDQN's steps/s (162 000 steps, every one trained) ≤ 4 min. On a
+miss, a cProfile of MaskedSharedDQN says where its time goes (``--profile`` forces it); every run
+splits its trained step (``torch.profiler``) into torch's C++ ops, the matrix products apart, and the rest.
 
 Then MaskedSharedDQN's throughput on a ``DummyVecEnv`` of n_envs = 1, 4, 8 (one batched forward pass
 selects the n envs' actions). SB3 counts ``train_freq = 1`` in vec steps, so with n envs and
@@ -68,6 +70,7 @@ UNFUSED = "MaskedSharedDQN, unfused Adam"  # PyTorch's default Adam: what the fu
 SB3_BUFFER = "MaskedSharedDQN, SB3's buffer"  # SB3's DictReplayBuffer: what LeanDictReplayBuffer saves
 VEC_ENVS = (1, 4, 8)
 VEC_GOAL = 2.0
+PAPER_RUN_GOAL_MIN = 4
 
 
 class RawMaskedDQN:
@@ -188,6 +191,26 @@ def profile(learner: Any, n_steps: int, top: int = 24) -> str:
     return "\n".join(lines)
 
 
+def op_split(learner: Any, n_steps: int) -> str:
+    """Where a trained step's time goes: torch's C++ ops (matrix products apart) vs the rest, µs per step.
+
+    The ops' self time comes from ``torch.profiler`` over ``n_steps`` of ``learn``; the step's wall time
+    from the same steps unprofiled. The rest is Python: SB3, torch's Python layers, the env and wrappers.
+    """
+    start = time.perf_counter()
+    learn(learner, n_steps)
+    wall = (time.perf_counter() - start) / n_steps
+    with th.profiler.profile(activities=[th.profiler.ProfilerActivity.CPU]) as prof:
+        learn(learner, n_steps)
+    ops = [e for e in prof.key_averages() if e.key.startswith("aten::")]
+    total = sum(e.self_cpu_time_total for e in ops) / n_steps  # µs
+    gemm = sum(e.self_cpu_time_total for e in ops if e.key in ("aten::mm", "aten::addmm")) / n_steps
+    return (
+        f"{wall * 1e6:.0f} µs per trained step: torch C++ ops {total:.0f} µs (matrix products "
+        f"{gemm:.0f}, the other ops {total - gemm:.0f}), the rest {wall * 1e6 - total:.0f} µs"
+    )
+
+
 def vec_throughput(steps: int, rounds: int) -> None:
     """Env steps/s of MaskedSharedDQN on DummyVecEnv(n), n in VEC_ENVS, two replay ratios; prints a table."""
     policy_kwargs = {"net_arch": [70], "features_extractor_class": ObsKeysExtractor}
@@ -270,8 +293,11 @@ def main() -> None:
     for name, steps_per_s in rate.items():
         print(f"  {name:30s} {steps_per_s:7.0f} steps/s  ({1e3 / steps_per_s:5.2f} ms/step)")
     hours = PAPER_TURNS / rate["MaskedSharedDQN"] / 3600
+    minutes = hours * 60
     print(f"projected paper run (300 episodes × 540 turns = {PAPER_TURNS} steps, no eval): {hours:.2f} h "
-          f"({hours * 60:.0f} min) with MaskedSharedDQN")  # fmt: skip
+          f"({minutes:.1f} min) with MaskedSharedDQN   (goal ≤ {PAPER_RUN_GOAL_MIN} min)  "
+          f"{'OK' if minutes <= PAPER_RUN_GOAL_MIN else 'MISSED'}")  # fmt: skip
+    print(f"  MaskedSharedDQN, {per_round} steps: {op_split(learners['MaskedSharedDQN'], per_round)}")
     missed = False
     for name, goal in GOALS.items():
         ratio = rate["MaskedSharedDQN"] / rate[name]

@@ -8,10 +8,15 @@ CPU vs GPU ratio at batch 128 and at a large batch (rows say "no GPU: skipped" w
 Goals: cost per turn grows at most linearly in K, ≤ 3 × the default at (10, 50); env turn ÷ torch step
 (default) ≤ 0.10.
 
+All of it is timed in rounds (every preset, then the torch step, then again; ``--rounds``), each job's
+time summed over its rounds, so a change of machine load during the run hits every row alike. Timed one
+after the other (before 2026-12-24's twenty-first stop), one run gave 140 µs per turn for the bare paper
+env and 99 µs for the same env through its wrappers, which add work: the VM's load had changed between.
+
 The random policy draws ``valid[rng.integers(n)]`` (one small call): picking an action is the policy's
 cost, not the env's (``rng.choice`` alone costs ~5 µs, ~5 % of a turn).
 
-Run: ``make bench`` or ``.venv/bin/python benchmarks/bench_env.py [--turns N]``.
+Run: ``make bench`` or ``.venv/bin/python benchmarks/bench_env.py [--turns N] [--rounds R]``.
 """
 
 from __future__ import annotations
@@ -20,6 +25,7 @@ import argparse
 import gc
 import time
 import tracemalloc
+from collections.abc import Callable
 
 import gymnasium as gym
 import numpy as np
@@ -29,11 +35,13 @@ import envs  # noqa: F401  (registers UAVNoma-v0)
 from envs.uav_noma.config import SCENARIO_PRESETS
 
 DEFAULT = "paper"
+WRAPPED = "paper via gym.make"
+TORCH = "reference torch step"
 LARGE_BATCH = 4096
 
 
-def seconds_per_turn(kwargs: dict, turns: int, wrapped: bool) -> float:
-    """Mean wall time of one env step (one UAV's turn) with uniformly random valid actions, s."""
+def turn_runner(kwargs: dict, wrapped: bool) -> Callable[[int], None]:
+    """``run(n)``: n env steps (UAV turns) with uniformly random valid actions; warmed up once."""
     env = gym.make("UAVNoma-v0", **kwargs)
     stepper = env if wrapped else env.unwrapped
     rng = np.random.default_rng(0)
@@ -48,9 +56,25 @@ def seconds_per_turn(kwargs: dict, turns: int, wrapped: bool) -> float:
                 obs, _ = stepper.reset()
 
     run(200)  # warm-up
-    start = time.perf_counter()
-    run(turns)
-    return (time.perf_counter() - start) / turns
+    return run
+
+
+def interleaved_seconds(jobs: dict[str, tuple[Callable[[int], None], int]], rounds: int) -> dict[str, float]:
+    """Mean seconds per unit of each job, ``{name: (run, units)}``, timed in rounds (A B C A B C ...).
+
+    Every job does ``units / rounds`` units per round and its time is summed over the rounds, so a change
+    of machine load during the run hits every job alike and the ratios of one run hold.
+    """
+    seconds = dict.fromkeys(jobs, 0.0)
+    done = dict.fromkeys(jobs, 0)
+    for _ in range(rounds):
+        for name, (run, units) in jobs.items():
+            n = max(units // rounds, 1)
+            start = time.perf_counter()
+            run(n)
+            seconds[name] += time.perf_counter() - start
+            done[name] += n
+    return {name: seconds[name] / done[name] for name in jobs}
 
 
 def bytes_per_env(kwargs: dict) -> int:
@@ -69,10 +93,10 @@ def bytes_per_env(kwargs: dict) -> int:
     return held
 
 
-def seconds_per_torch_step(
-    n_obs: int, n_actions: int, repeats: int = 300, batch: int = 128, device: str = "cpu"
-) -> float:
-    """One DQN-style gradient step (MSE, Adam) plus one greedy action selection, s."""
+def torch_step_runner(
+    n_obs: int, n_actions: int, batch: int = 128, device: str = "cpu"
+) -> Callable[[int], None]:
+    """``run(n)``: n DQN-style gradient steps (MSE, Adam), each with one greedy action selection."""
     th.manual_seed(0)
     q_net = th.nn.Sequential(th.nn.Linear(n_obs, 70), th.nn.ReLU(), th.nn.Linear(70, n_actions)).to(device)
     target = th.nn.Sequential(th.nn.Linear(n_obs, 70), th.nn.ReLU(), th.nn.Linear(70, n_actions)).to(device)
@@ -91,16 +115,14 @@ def seconds_per_torch_step(
         loss.backward()
         opt.step()
 
-    for _ in range(30):
-        step()
-    if device != "cpu":
-        th.cuda.synchronize()
-    start = time.perf_counter()
-    for _ in range(repeats):
-        step()
-    if device != "cpu":
-        th.cuda.synchronize()
-    return (time.perf_counter() - start) / repeats
+    def run(n: int) -> None:
+        for _ in range(n):
+            step()
+        if device != "cpu":
+            th.cuda.synchronize()
+
+    run(30)  # warm-up
+    return run
 
 
 def main() -> None:
@@ -108,43 +130,50 @@ def main() -> None:
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("--turns", type=int, default=5000, help="timed env steps of the default config")
+    parser.add_argument("--rounds", type=int, default=5, help="rounds the timed work is split into")
     args = parser.parse_args()
     th.set_num_threads(1)
     verdict = {True: "OK", False: "MISSED"}
 
-    per_turn, n_users = {}, {}
-    print(f"{'preset':14s} {'U':>3s} {'K':>4s} {'υ':>3s} {'area':>6s} {'µs/turn':>8s} {'turns/s':>8s} "
-          f"{'÷ paper':>8s} {'÷ (K/6)':>8s} {'MB/env':>7s}")  # fmt: skip
-    for name in SCENARIO_PRESETS:
-        kwargs = {"preset": name}
-        cfg = gym.make("UAVNoma-v0", **kwargs).unwrapped.cfg
-        n_users[name] = cfg.n_users
+    cfgs = {name: gym.make("UAVNoma-v0", preset=name).unwrapped.cfg for name in SCENARIO_PRESETS}
+    default_env = gym.make("UAVNoma-v0").unwrapped
+    n_obs, n_actions = default_env.observation_space["obs"].shape[0], int(default_env.action_space.n)
+    jobs: dict[str, tuple[Callable[[int], None], int]] = {}
+    for name, cfg in cfgs.items():
         # fewer turns for the big fleets (a turn costs more), at least two time steps of every UAV
         turns = max(args.turns * 6 // cfg.n_users, 2 * cfg.n_uavs, 200)
-        per_turn[name] = seconds_per_turn(kwargs, turns, wrapped=False)
+        jobs[name] = (turn_runner({"preset": name}, wrapped=False), turns)
+    jobs[WRAPPED] = (turn_runner({}, wrapped=True), args.turns)
+    jobs[TORCH] = (torch_step_runner(n_obs, n_actions), 300)
+    seconds = interleaved_seconds(jobs, args.rounds)
+    per_turn = {name: seconds[name] for name in cfgs}
+
+    print(f"{'preset':14s} {'U':>3s} {'K':>4s} {'υ':>3s} {'area':>6s} {'µs/turn':>8s} {'turns/s':>8s} "
+          f"{'÷ paper':>8s} {'÷ (K/6)':>8s} {'MB/env':>7s}")  # fmt: skip
+    for name, cfg in cfgs.items():
         scale = per_turn[name] / per_turn[DEFAULT]
-        per_k = scale / (cfg.n_users / n_users[DEFAULT])
-        mb = bytes_per_env(kwargs) / 2**20
+        per_k = scale / (cfg.n_users / cfgs[DEFAULT].n_users)
+        mb = bytes_per_env({"preset": name}) / 2**20
         print(f"{name:14s} {cfg.n_uavs:3d} {cfg.n_users:4d} {cfg.capacity:3d} {cfg.area_size_m:6.0f} "
               f"{per_turn[name] * 1e6:8.1f} {1 / per_turn[name]:8.0f} {scale:8.2f} "
               f"{per_k:8.2f} {mb:7.2f}")  # fmt: skip
-    made = seconds_per_turn({}, args.turns, wrapped=True)
-    print(f"paper via gym.make wrappers: {made * 1e6:.1f} µs/turn")
-    default_env = gym.make("UAVNoma-v0").unwrapped
-    n_obs, n_actions = default_env.observation_space["obs"].shape[0], int(default_env.action_space.n)
-    torch_step = seconds_per_torch_step(n_obs, n_actions)
+    print(f"paper via gym.make wrappers: {seconds[WRAPPED] * 1e6:.1f} µs/turn")
+    torch_step = seconds[TORCH]
     what = f"({n_obs}→70→{n_actions}, batch 128, Adam + 1 selection)"
     print(f"reference torch step {what}: {torch_step * 1e6:.1f} µs")
     for batch in (128, LARGE_BATCH):
         if not th.cuda.is_available():
             print(f"CPU ÷ GPU torch step, batch {batch:4d}: no GPU: skipped")
             continue
-        cpu = torch_step if batch == 128 else seconds_per_torch_step(n_obs, n_actions, 100, batch)
-        gpu = seconds_per_torch_step(n_obs, n_actions, 100, batch, "cuda")
+        runners = {
+            "cpu": (torch_step_runner(n_obs, n_actions, batch), 100),
+            "cuda": (torch_step_runner(n_obs, n_actions, batch, "cuda"), 100),
+        }
+        cpu, gpu = interleaved_seconds(runners, args.rounds).values()
         print(f"CPU ÷ GPU torch step, batch {batch:4d}: {cpu / gpu:5.2f}  (CPU {cpu * 1e6:.0f} µs, "
               f"GPU {gpu * 1e6:.0f} µs, {th.cuda.get_device_name()})")  # fmt: skip
     fleet = per_turn["fleet_10_50"] / per_turn[DEFAULT]
-    linear = all(per_turn[n] / per_turn[DEFAULT] <= n_users[n] / n_users[DEFAULT] for n in per_turn)
+    linear = all(per_turn[n] / per_turn[DEFAULT] <= cfgs[n].n_users / cfgs[DEFAULT].n_users for n in per_turn)
     share = per_turn[DEFAULT] / torch_step
     print(f"ratio cost/turn fleet_10_50 ÷ paper  = {fleet:5.2f}   (goal ≤ 3)    {verdict[fleet <= 3]}")
     print(f"cost/turn ÷ paper ≤ K/6 at every preset (at most linear in K): {verdict[linear]}")

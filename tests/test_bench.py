@@ -1,0 +1,40 @@
+"""The env benchmark's timing in rounds (benchmarks/bench_env.py): what each job runs, and in which order.
+
+No speed is asserted here (benchmarks print ratios; see the module docstring of bench_env).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _load_bench_env():
+    spec = importlib.util.spec_from_file_location("bench_env", ROOT / "benchmarks" / "bench_env.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["bench_env"] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+bench_env = _load_bench_env()
+
+
+def test_jobs_take_turns_in_rounds_and_each_gets_its_units():
+    calls: list[tuple[str, int]] = []
+
+    def job(name: str):
+        return lambda n: calls.append((name, n))
+
+    seconds = bench_env.interleaved_seconds({"a": (job("a"), 9), "b": (job("b"), 3)}, rounds=3)
+    assert calls == [("a", 3), ("b", 1)] * 3  # A B A B A B: machine load hits both alike
+    assert set(seconds) == {"a", "b"} and all(s >= 0.0 for s in seconds.values())
+
+
+def test_a_job_with_fewer_units_than_rounds_still_runs_once_per_round():
+    calls: list[int] = []
+    bench_env.interleaved_seconds({"a": (calls.append, 2)}, rounds=4)
+    assert calls == [1, 1, 1, 1]
