@@ -16,7 +16,10 @@ env and 99 µs for the same env through its wrappers, which add work: the VM's l
 The random policy draws ``valid[rng.integers(n)]`` (one small call): picking an action is the policy's
 cost, not the env's (``rng.choice`` alone costs ~5 µs, ~5 % of a turn).
 
-Run: ``make bench`` or ``.venv/bin/python benchmarks/bench_env.py [--turns N] [--rounds R]``.
+On a miss of the env ratio (or with ``--profile``) a paper turn is split into its parts: the env's own
+methods timed one call at a time, a clock read each.
+
+Run: ``make bench`` or ``.venv/bin/python benchmarks/bench_env.py [--turns N] [--rounds R] [--profile]``.
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ import gc
 import time
 import tracemalloc
 from collections.abc import Callable
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -75,6 +79,49 @@ def interleaved_seconds(jobs: dict[str, tuple[Callable[[int], None], int]], roun
             seconds[name] += time.perf_counter() - start
             done[name] += n
     return {name: seconds[name] / done[name] for name in jobs}
+
+
+PROFILED_PARTS = {  # UAVNomaEnv method: what it is (MODEL.md §2, the order of a turn)
+    "_candidate_rates": "scoring the acting UAV's valid actions (rates of every move × gear)",
+    "_move_uav": "executing the move and the gear",
+    "_observation": "the next observation",
+    "_new_time_step_channel": "the new time step's channel (once per U turns)",
+    "_recluster": "K-means re-clustering (t = 0, T_r, 2·T_r)",
+}
+
+
+def turn_parts(kwargs: dict, turns: int) -> tuple[float, dict[str, float]]:
+    """Seconds per turn of the env's step and of each of its parts (:data:`PROFILED_PARTS`), timed by
+    wrapping the parts of one env (a clock read per call, ~0.1 µs: far less than cProfile's inflation).
+    """
+    env = gym.make("UAVNoma-v0", **kwargs).unwrapped
+    spent = dict.fromkeys(PROFILED_PARTS, 0.0)
+
+    def timed(name: str, method: Callable) -> Callable:
+        def wrapper(*args: Any, **kw: Any) -> Any:
+            start = time.perf_counter()
+            try:
+                return method(*args, **kw)
+            finally:
+                spent[name] += time.perf_counter() - start
+
+        return wrapper
+
+    for name in PROFILED_PARTS:
+        setattr(env, name, timed(name, getattr(env, name)))
+    rng = np.random.default_rng(0)
+    obs, _ = env.reset(seed=0)
+    start = None
+    for i in range(200 + turns):
+        if i == 200:  # after the warm-up
+            spent.update(dict.fromkeys(spent, 0.0))
+            start = time.perf_counter()
+        valid = np.flatnonzero(obs["action_mask"])
+        obs, _, done, _, _ = env.step(int(valid[rng.integers(valid.size)]))
+        if done:
+            obs, _ = env.reset()
+    total = (time.perf_counter() - start) / turns
+    return total, {name: seconds / turns for name, seconds in spent.items()}
 
 
 def bytes_per_env(kwargs: dict) -> int:
@@ -131,6 +178,7 @@ def main() -> None:
     )
     parser.add_argument("--turns", type=int, default=5000, help="timed env steps of the default config")
     parser.add_argument("--rounds", type=int, default=5, help="rounds the timed work is split into")
+    parser.add_argument("--profile", action="store_true", help="also split a paper turn into its parts")
     args = parser.parse_args()
     th.set_num_threads(1)
     verdict = {True: "OK", False: "MISSED"}
@@ -178,6 +226,14 @@ def main() -> None:
     print(f"ratio cost/turn fleet_10_50 ÷ paper  = {fleet:5.2f}   (goal ≤ 3)    {verdict[fleet <= 3]}")
     print(f"cost/turn ÷ paper ≤ K/6 at every preset (at most linear in K): {verdict[linear]}")
     print(f"ratio env turn ÷ torch step (paper)  = {share:5.2f}   (goal ≤ 0.10) {verdict[share <= 0.10]}")
+    if args.profile or share > 0.10:
+        total, parts = turn_parts({}, args.turns)
+        print(f"\nwhere a paper turn goes ({args.turns} turns, random valid actions): {total * 1e6:.1f} µs")
+        for name, seconds in parts.items():
+            print(f"  {seconds * 1e6:6.1f} µs  {seconds / total:4.0%}  {PROFILED_PARTS[name]} ({name})")
+        rest = total - sum(parts.values())
+        what = "the rest: step()'s own code (reward, QoS rule, info) and the random policy"
+        print(f"  {rest * 1e6:6.1f} µs  {rest / total:4.0%}  {what}")
 
 
 if __name__ == "__main__":

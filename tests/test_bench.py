@@ -38,3 +38,10 @@ def test_a_job_with_fewer_units_than_rounds_still_runs_once_per_round():
     calls: list[int] = []
     bench_env.interleaved_seconds({"a": (calls.append, 2)}, rounds=4)
     assert calls == [1, 1, 1, 1]
+
+
+def test_turn_parts_are_the_env_methods_and_fit_inside_the_turn():
+    total, parts = bench_env.turn_parts({"duration_s": 20.0}, turns=120)  # 60 turns an episode: resets
+    assert set(parts) == set(bench_env.PROFILED_PARTS)
+    assert all(seconds > 0.0 for seconds in parts.values())  # each part ran (re-clustering at resets)
+    assert sum(parts.values()) < total
