@@ -5,22 +5,9 @@ No speed is asserted here (benchmarks print ratios; see the module docstring of 
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-from pathlib import Path
+from benchmark_scripts import load_benchmark
 
-ROOT = Path(__file__).resolve().parents[1]
-
-
-def _load_bench_env():
-    spec = importlib.util.spec_from_file_location("bench_env", ROOT / "benchmarks" / "bench_env.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["bench_env"] = module
-    spec.loader.exec_module(module)
-    return module
-
-
-bench_env = _load_bench_env()
+bench_env = load_benchmark("bench_env")
 
 
 def test_jobs_take_turns_in_rounds_and_each_gets_its_units():

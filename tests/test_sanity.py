@@ -5,7 +5,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import sys
 from pathlib import Path
 
@@ -14,20 +13,10 @@ import numpy as np
 import pytest
 import rl_zoo3
 import yaml
+from benchmark_scripts import load_benchmark
 from gymnasium.utils.env_checker import check_env
 
-ROOT = Path(__file__).resolve().parents[1]
-
-
-def _load_sanity():
-    spec = importlib.util.spec_from_file_location("sanity", ROOT / "benchmarks" / "sanity.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["sanity"] = module
-    spec.loader.exec_module(module)
-    return module
-
-
-sanity = _load_sanity()
+sanity = load_benchmark("sanity")
 
 
 def test_gridworld_optima_by_hand():

@@ -5,29 +5,16 @@
 
 from __future__ import annotations
 
-import importlib.util
 import re
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
+from benchmark_scripts import load_benchmark
 
 from envs.uav_noma.config import ScenarioConfig
 from envs.uav_noma.env import SimulatorView, UAVNomaEnv
 
-ROOT = Path(__file__).resolve().parents[1]
-
-
-def _load_soak():
-    spec = importlib.util.spec_from_file_location("soak", ROOT / "benchmarks" / "soak.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["soak"] = module  # dataclasses look the module up by name
-    spec.loader.exec_module(module)
-    return module
-
-
-soak = _load_soak()
+soak = load_benchmark("soak")
 SMALL = {"duration_s": 4.0, "n_uavs": 2, "n_users": 3}  # 8 turns an episode
 
 
