@@ -191,23 +191,22 @@ def profile(learner: Any, n_steps: int, top: int = 24) -> str:
     return "\n".join(lines)
 
 
-def op_split(learner: Any, n_steps: int) -> str:
+def op_split(learner: Any, n_steps: int, seconds_per_step: float) -> str:
     """Where a trained step's time goes: torch's C++ ops (matrix products apart) vs the rest, µs per step.
 
-    The ops' self time comes from ``torch.profiler`` over ``n_steps`` of ``learn``; the step's wall time
-    from the same steps unprofiled. The rest is Python: SB3, torch's Python layers, the env and wrappers.
+    The ops' self time comes from ``torch.profiler`` over ``n_steps`` of ``learn``; the step's time is the
+    learner's row of the table (``seconds_per_step``, all rounds). The rest is Python (SB3, torch's Python
+    layers, the autograd engine's bookkeeping), the env and its wrappers.
     """
-    start = time.perf_counter()
-    learn(learner, n_steps)
-    wall = (time.perf_counter() - start) / n_steps
     with th.profiler.profile(activities=[th.profiler.ProfilerActivity.CPU]) as prof:
         learn(learner, n_steps)
     ops = [e for e in prof.key_averages() if e.key.startswith("aten::")]
     total = sum(e.self_cpu_time_total for e in ops) / n_steps  # µs
     gemm = sum(e.self_cpu_time_total for e in ops if e.key in ("aten::mm", "aten::addmm")) / n_steps
+    step = seconds_per_step * 1e6
     return (
-        f"{wall * 1e6:.0f} µs per trained step: torch C++ ops {total:.0f} µs (matrix products "
-        f"{gemm:.0f}, the other ops {total - gemm:.0f}), the rest {wall * 1e6 - total:.0f} µs"
+        f"{step:.0f} µs per trained step: torch C++ ops {total:.0f} µs (matrix products {gemm:.0f}, "
+        f"the other ops {total - gemm:.0f}; profiled), the rest {step - total:.0f} µs"
     )
 
 
@@ -297,7 +296,8 @@ def main() -> None:
     print(f"projected paper run (300 episodes × 540 turns = {PAPER_TURNS} steps, no eval): {hours:.2f} h "
           f"({minutes:.1f} min) with MaskedSharedDQN   (goal ≤ {PAPER_RUN_GOAL_MIN} min)  "
           f"{'OK' if minutes <= PAPER_RUN_GOAL_MIN else 'MISSED'}")  # fmt: skip
-    print(f"  MaskedSharedDQN, {per_round} steps: {op_split(learners['MaskedSharedDQN'], per_round)}")
+    split = op_split(learners["MaskedSharedDQN"], per_round, 1 / rate["MaskedSharedDQN"])
+    print(f"  MaskedSharedDQN ({per_round} steps profiled): {split}")
     missed = False
     for name, goal in GOALS.items():
         ratio = rate["MaskedSharedDQN"] / rate[name]
