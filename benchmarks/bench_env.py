@@ -44,10 +44,8 @@ TORCH = "reference torch step"
 LARGE_BATCH = 4096
 
 
-def turn_runner(kwargs: dict, wrapped: bool) -> Callable[[int], None]:
-    """``run(n)``: n env steps (UAV turns) with uniformly random valid actions; warmed up once."""
-    env = gym.make("UAVNoma-v0", **kwargs)
-    stepper = env if wrapped else env.unwrapped
+def random_turns(stepper: gym.Env) -> Callable[[int], None]:
+    """``run(n)``: n steps (UAV turns) of ``stepper`` with uniformly random valid actions, resets included."""
     rng = np.random.default_rng(0)
     obs, _ = stepper.reset(seed=0)
 
@@ -59,6 +57,13 @@ def turn_runner(kwargs: dict, wrapped: bool) -> Callable[[int], None]:
             if done:  # resets are part of the cost: they happen once per episode in training too
                 obs, _ = stepper.reset()
 
+    return run
+
+
+def turn_runner(kwargs: dict, wrapped: bool) -> Callable[[int], None]:
+    """:func:`random_turns` of a new env (with gym.make's wrappers or bare), warmed up once."""
+    env = gym.make("UAVNoma-v0", **kwargs)
+    run = random_turns(env if wrapped else env.unwrapped)
     run(200)  # warm-up
     return run
 
@@ -109,17 +114,11 @@ def turn_parts(kwargs: dict, turns: int) -> tuple[float, dict[str, float]]:
 
     for name in PROFILED_PARTS:
         setattr(env, name, timed(name, getattr(env, name)))
-    rng = np.random.default_rng(0)
-    obs, _ = env.reset(seed=0)
-    start = None
-    for i in range(200 + turns):
-        if i == 200:  # after the warm-up
-            spent.update(dict.fromkeys(spent, 0.0))
-            start = time.perf_counter()
-        valid = np.flatnonzero(obs["action_mask"])
-        obs, _, done, _, _ = env.step(int(valid[rng.integers(valid.size)]))
-        if done:
-            obs, _ = env.reset()
+    run = random_turns(env)
+    run(200)  # warm-up
+    spent.update(dict.fromkeys(spent, 0.0))
+    start = time.perf_counter()
+    run(turns)
     total = (time.perf_counter() - start) / turns
     return total, {name: seconds / turns for name, seconds in spent.items()}
 

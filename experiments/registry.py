@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from envs.uav_noma.config import PAPER_USER_START_RADIUS_M
+from envs.uav_noma.config import PAPER_USER_START_RADIUS_M, ScenarioConfig
 
 ROOT = Path(__file__).resolve().parents[1]
 """The repository (conf-file paths and the default ``results/`` and ``docs/`` are relative to it)."""
@@ -134,8 +134,9 @@ def regime_env_kwargs(regime: str, seed: int | None) -> dict[str, Any]:
 
 def regime_start_m(regime: str) -> float:
     """``user_start_radius_m`` (m) a regime's runs play unless their variant sets one: the regime's own
-    value, else the default start (:data:`PAPER_USER_START_RADIUS_M`)."""
-    return float(regime_env_kwargs(regime, 0).get("user_start_radius_m", PAPER_USER_START_RADIUS_M))
+    value, else the scenario's default (the paper's, :data:`PAPER_USER_START_RADIUS_M`)."""
+    default = ScenarioConfig().user_start_radius_m
+    return float(regime_env_kwargs(regime, 0).get("user_start_radius_m", default))
 
 
 def _check_regime(regime: str) -> None:

@@ -1,4 +1,4 @@
-"""The env benchmark's timing in rounds (benchmarks/bench_env.py): what each job runs, and in which order.
+"""The env benchmark (benchmarks/bench_env.py): its timing in rounds and its split of a turn into parts.
 
 No speed is asserted here (benchmarks print ratios; see the module docstring of bench_env).
 """
