@@ -32,3 +32,11 @@ def test_turn_parts_are_the_env_methods_and_fit_inside_the_turn():
     assert set(parts) == set(bench_env.PROFILED_PARTS)
     assert all(seconds > 0.0 for seconds in parts.values())  # each part ran (re-clustering at resets)
     assert sum(parts.values()) < total
+
+
+def test_bench_dqn_times_the_env_alone_one_turn_per_step():
+    bench_dqn = load_benchmark("bench_dqn")  # imports bench_env's random_turns, as when run
+    alone = bench_dqn.EnvAlone()
+    alone.learn(7)  # 7 turns of a 540-turn episode: no reset
+    env = alone.env.unwrapped
+    assert env._step_index * env.cfg.n_uavs + env._turn == 7
