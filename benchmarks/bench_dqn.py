@@ -12,7 +12,9 @@ kernel saves, and a fifth, MaskedSharedDQN with SB3's ``DictReplayBuffer``, what
 
 Ratios come from ONE run: the learners take turns in rounds (A B C A B C ...) and each one's time is
 summed over its rounds, so a change in machine load hits all three alike. The env alone (gym.make's
-wrappers, random valid turns) takes its turn in the same rounds, for its share of a trained step.
+wrappers, random valid turns) takes its turn in the same rounds, for its share of a trained step. The
+ratios to SB3's DQN and to the raw loop also print the median and range of their rounds' ratios: how far
+the machine's noise moves a verdict near its goal.
 Goals: MaskedSharedDQN ÷ SB3 DQN ≥ 0.9, MaskedSharedDQN ÷ raw torch loop ≥ 0.8 (steps/s), and env turn
 ÷ MaskedSharedDQN's trained step ≤ 0.10 (the env's share of training). The paper run projected from the
 steps/s (162 000 steps, every one trained) is printed for MaskedSharedDQN and the raw loop without a goal:
@@ -272,6 +274,13 @@ def vec_throughput(steps: int, rounds: int) -> None:
         print(f"ratio n_envs=8 ÷ n_envs=1, {mode:24s} = {ratio:5.2f}   (goal ≥ {VEC_GOAL})  {verdict}")
 
 
+def spread(numerator: list[float], denominator: list[float]) -> str:
+    """The ratio ``numerator[i] / denominator[i]`` of each round (times of the same rounds), as text:
+    its median and range, which say how far the machine's noise moves a verdict near its goal."""
+    ratios = np.divide(numerator, denominator)
+    return f"rounds: median {np.median(ratios):.2f}, {ratios.min():.2f}–{ratios.max():.2f}"
+
+
 def sample_seconds(buffers: dict[str, Any], samples: int = 2000, rounds: int = 5) -> dict[str, float]:
     """Mean wall time of one ``sample(128)`` per replay buffer (s), the buffers taking turns in rounds."""
     seconds = dict.fromkeys(buffers, 0.0)
@@ -300,13 +309,14 @@ def main() -> None:
     learners = make_learners(total)
     for learner in learners.values():
         learn(learner, WARMUP)
-    seconds = dict.fromkeys(learners, 0.0)
+    rounds: dict[str, list[float]] = {name: [] for name in learners}  # seconds of each round
     per_round = max(args.steps // args.rounds, 1)
     for _ in range(args.rounds):
         for name, learner in learners.items():
             start = time.perf_counter()
             learn(learner, per_round)
-            seconds[name] += time.perf_counter() - start
+            rounds[name].append(time.perf_counter() - start)
+    seconds = {name: sum(times) for name, times in rounds.items()}
 
     timed = per_round * args.rounds
     print(f"UAVNoma-v0, batch 128, one gradient step per env step, {timed} timed steps per learner")
@@ -324,7 +334,8 @@ def main() -> None:
         ratio = rate["MaskedSharedDQN"] / rate[name]
         verdict = "OK" if ratio >= goal else "MISSED"
         missed |= verdict == "MISSED"
-        print(f"ratio MaskedSharedDQN ÷ {name:24s} = {ratio:5.2f}   (goal ≥ {goal})  {verdict}")
+        print(f"ratio MaskedSharedDQN ÷ {name:24s} = {ratio:5.2f}   (goal ≥ {goal})  {verdict}  "
+              f"{spread(rounds[name], rounds['MaskedSharedDQN'])}")  # fmt: skip
     share = rate["MaskedSharedDQN"] / rate[ENV_ALONE]  # seconds per env turn ÷ seconds per trained step
     verdict = "OK" if share <= ENV_SHARE_GOAL else "MISSED"
     missed |= verdict == "MISSED"

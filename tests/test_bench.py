@@ -40,3 +40,9 @@ def test_bench_dqn_times_the_env_alone_one_turn_per_step():
     alone.learn(7)  # 7 turns of a 540-turn episode: no reset
     env = alone.env.unwrapped
     assert env._step_index * env.cfg.n_uavs + env._turn == 7
+
+
+def test_spread_gives_the_median_and_range_of_the_per_round_ratios():
+    bench_dqn = load_benchmark("bench_dqn")
+    # steps/s ratio of A to B = B's time ÷ A's time, round by round: 0.5, 1.0, 2.0
+    assert bench_dqn.spread([1.0, 2.0, 4.0], [2.0, 2.0, 2.0]) == "rounds: median 1.00, 0.50–2.00"
