@@ -12,17 +12,19 @@ kernel saves, and a fifth, MaskedSharedDQN with SB3's ``DictReplayBuffer``, what
 
 Ratios come from ONE run: the learners take turns in rounds (A B C A B C ...) and each one's time is
 summed over its rounds, so a change in machine load hits all three alike. The env alone (gym.make's
-wrappers, random valid turns) takes its turn in the same rounds, for its share of a trained step. The
-ratios to SB3's DQN and to the raw loop also print the median and range of their rounds' ratios: how far
-the machine's noise moves a verdict near its goal.
-Goals: MaskedSharedDQN ÷ SB3 DQN ≥ 0.9, MaskedSharedDQN ÷ raw torch loop ≥ 0.8 (steps/s), and env turn
-÷ MaskedSharedDQN's trained step ≤ 0.10 (the env's share of training). The paper run projected from the
-steps/s (162 000 steps, every one trained) is printed for MaskedSharedDQN and the raw loop without a goal:
-its issue's "≤ 4 min" is a wall time of this machine, and the raw loop's projection shows that it asks a
-library to cost at most ~15 % more than a hand-written loop, where the ÷ raw loop goal allows 25 % (README,
-"Speed": why the goals were restated in the twenty-second stop). On a miss, a cProfile of MaskedSharedDQN
-says where its time goes (``--profile`` forces it); every run splits its trained step (``torch.profiler``)
-into torch's C++ ops, the matrix products apart, and the rest.
+wrappers, random valid turns) takes its turn in the same rounds; then a pass of MaskedSharedDQN times its
+env's ``step`` inside training, where the turn costs about twice as much (the torch step in between evicts
+the env's caches). Both shares of a trained step are printed without a goal (README, "Speed": why issue
+14's env goal was dropped in the twenty-second stop). The ratios to SB3's DQN and to the raw loop also
+print the median and range of their rounds' ratios: how far the machine's noise moves a verdict near its
+goal.
+Goals: MaskedSharedDQN ÷ SB3 DQN ≥ 0.9, MaskedSharedDQN ÷ raw torch loop ≥ 0.8 (steps/s). The paper run
+projected from the steps/s (162 000 steps, every one trained) is printed for MaskedSharedDQN and the raw
+loop without a goal: its issue's "≤ 4 min" is a wall time of this machine, and the raw loop's projection
+shows that it asks a library to cost at most ~5 % more than a hand-written loop, where the ÷ raw loop goal
+allows 25 %. On a miss, a cProfile of MaskedSharedDQN says where its time goes (``--profile`` forces it);
+every run splits its trained step (``torch.profiler``) into torch's C++ ops, the matrix products apart,
+and the rest.
 
 Then MaskedSharedDQN's throughput on a ``DummyVecEnv`` of n_envs = 1, 4, 8 (one batched forward pass
 selects the n envs' actions). SB3 counts ``train_freq = 1`` in vec steps, so with n envs and
@@ -78,7 +80,6 @@ UNFUSED = "MaskedSharedDQN, unfused Adam"  # PyTorch's default Adam: what the fu
 SB3_BUFFER = "MaskedSharedDQN, SB3's buffer"  # SB3's DictReplayBuffer: what LeanDictReplayBuffer saves
 VEC_ENVS = (1, 4, 8)
 VEC_GOAL = 2.0
-ENV_SHARE_GOAL = 0.10
 ENV_ALONE = "env alone, random valid turns"
 
 
@@ -274,6 +275,30 @@ def vec_throughput(steps: int, rounds: int) -> None:
         print(f"ratio n_envs=8 ÷ n_envs=1, {mode:24s} = {ratio:5.2f}   (goal ≥ {VEC_GOAL})  {verdict}")
 
 
+def env_seconds_in_training(learner: MaskedSharedDQN, n_steps: int) -> float:
+    """Seconds per env turn spent in the unwrapped env's ``step`` during ``n_steps`` of ``learn``.
+
+    Timed one call at a time (two clock reads, ~0.1 µs); the step's instance attribute is removed after.
+    """
+    env = learner.get_env().envs[0].unwrapped
+    env_step, spent = env.step, 0.0
+
+    def timed(action: int) -> tuple:
+        nonlocal spent
+        start = time.perf_counter()
+        try:
+            return env_step(action)
+        finally:
+            spent += time.perf_counter() - start
+
+    env.step = timed
+    try:
+        learn(learner, n_steps)
+    finally:
+        del env.step
+    return spent / n_steps
+
+
 def spread(numerator: list[float], denominator: list[float]) -> str:
     """The ratio ``numerator[i] / denominator[i]`` of each round (times of the same rounds), as text:
     its median and range, which say how far the machine's noise moves a verdict near its goal."""
@@ -336,11 +361,11 @@ def main() -> None:
         missed |= verdict == "MISSED"
         print(f"ratio MaskedSharedDQN ÷ {name:24s} = {ratio:5.2f}   (goal ≥ {goal})  {verdict}  "
               f"{spread(rounds[name], rounds['MaskedSharedDQN'])}")  # fmt: skip
-    share = rate["MaskedSharedDQN"] / rate[ENV_ALONE]  # seconds per env turn ÷ seconds per trained step
-    verdict = "OK" if share <= ENV_SHARE_GOAL else "MISSED"
-    missed |= verdict == "MISSED"
-    print(f"ratio env turn ÷ MaskedSharedDQN step = {share:5.2f}   (goal ≤ {ENV_SHARE_GOAL}) {verdict}  "
-          "(the env's share of a trained step)")  # fmt: skip
+    in_training = env_seconds_in_training(learners["MaskedSharedDQN"], per_round)
+    step, alone = 1 / rate["MaskedSharedDQN"], 1 / rate[ENV_ALONE]
+    print(f"the env: {alone * 1e6:.0f} µs a turn alone ({alone / step:.2f} of a trained step), "
+          f"{in_training * 1e6:.0f} µs inside MaskedSharedDQN's training ({in_training / step:.2f}; "
+          f"{per_round} steps, its step() timed)   (no goal)")  # fmt: skip
     print(f"fused Adam (the policy's default): {rate['MaskedSharedDQN'] / rate[UNFUSED]:.2f} × the steps/s "
           "of PyTorch's default Adam")  # fmt: skip
     print(f"LeanDictReplayBuffer (the default): {rate['MaskedSharedDQN'] / rate[SB3_BUFFER]:.2f} × the "

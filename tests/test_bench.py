@@ -46,3 +46,16 @@ def test_spread_gives_the_median_and_range_of_the_per_round_ratios():
     bench_dqn = load_benchmark("bench_dqn")
     # steps/s ratio of A to B = B's time ÷ A's time, round by round: 0.5, 1.0, 2.0
     assert bench_dqn.spread([1.0, 2.0, 4.0], [2.0, 2.0, 2.0]) == "rounds: median 1.00, 0.50–2.00"
+
+
+def test_env_time_inside_training_is_measured_and_the_env_left_as_it_was():
+    import gymnasium as gym
+
+    bench_dqn = load_benchmark("bench_dqn")
+    small = {"learning_starts": 10, "batch_size": 8, "train_freq": 1, "seed": 0, "device": "cpu"}
+    model = bench_dqn.MaskedSharedDQN("MaskedDQNPolicy", gym.make("UAVNoma-v0"), **small)
+    seconds = bench_dqn.env_seconds_in_training(model, 30)  # 20 of them trained
+    env = model.get_env().envs[0].unwrapped
+    assert 0.0 < seconds < 1.0
+    assert "step" not in vars(env)  # the timer is gone: the class's step() again
+    assert model.num_timesteps == 30
