@@ -7,8 +7,8 @@ one reference torch training step (MLP (3U+K)→70→A, batch 128, Adam, plus on
 CPU vs GPU ratio at batch 128 and at a large batch (rows say "no GPU: skipped" without CUDA).
 Goals: cost per turn grows at most linearly in K, ≤ 3 × the default at (10, 50). The env turn ÷ torch
 step (default) is printed without a goal: its issue's ≤ 0.10 asks vectorized numpy for ~60 calls a turn,
-where the physics takes ~100 at ~1 µs each whatever the array size; the env's goal is its share of a
-trained step, measured in bench_dqn.py (README, "Speed": why the goals were restated).
+where the physics takes ~100 at ~1 µs each whatever the array size (README, "Speed": why it was dropped).
+bench_dqn.py prints the env's share of a trained step, alone and inside training.
 
 All of it is timed in rounds (every preset, then the torch step, then again; ``--rounds``), each job's
 time summed over its rounds, so a change of machine load during the run hits every row alike. Timed one
@@ -226,7 +226,7 @@ def main() -> None:
     share = per_turn[DEFAULT] / torch_step
     print(f"ratio cost/turn fleet_10_50 ÷ paper  = {fleet:5.2f}   (goal ≤ 3)    {verdict[fleet <= 3]}")
     print(f"cost/turn ÷ paper ≤ K/6 at every preset (at most linear in K): {verdict[linear]}")
-    print(f"ratio env turn ÷ torch step (paper)  = {share:5.2f}   (no goal: bench_dqn.py's env share is)")
+    print(f"ratio env turn ÷ torch step (paper)  = {share:5.2f}   (no goal: README, Speed)")
     if not args.no_split:
         total, parts = turn_parts({}, args.turns)
         print(f"\nwhere a paper turn goes ({args.turns} turns, random valid actions): {total * 1e6:.1f} µs")
