@@ -1,10 +1,12 @@
-"""The env benchmark (benchmarks/bench_env.py): its timing in rounds and its split of a turn into parts.
+"""Pieces of the speed benchmarks: bench_env's timing in rounds and split of a turn into parts, and
+bench_dqn's timing of the env (alone and inside training) and its per-round spread.
 
-No speed is asserted here (benchmarks print ratios; see the module docstring of bench_env).
+No speed is asserted here (benchmarks print ratios; see the module docstrings of benchmarks/).
 """
 
 from __future__ import annotations
 
+import gymnasium as gym
 from benchmark_scripts import load_benchmark
 
 bench_env = load_benchmark("bench_env")
@@ -49,8 +51,6 @@ def test_spread_gives_the_median_and_range_of_the_per_round_ratios():
 
 
 def test_env_time_inside_training_is_measured_and_the_env_left_as_it_was():
-    import gymnasium as gym
-
     bench_dqn = load_benchmark("bench_dqn")
     small = {"learning_starts": 10, "batch_size": 8, "train_freq": 1, "seed": 0, "device": "cpu"}
     model = bench_dqn.MaskedSharedDQN("MaskedDQNPolicy", gym.make("UAVNoma-v0"), **small)
