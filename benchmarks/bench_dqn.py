@@ -40,15 +40,17 @@ from __future__ import annotations
 
 import argparse
 import cProfile
+import functools
 import pstats
 import re
 import time
+from collections.abc import Callable
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 import torch as th
-from bench_env import random_turns  # benchmarks/ is the script's directory: on sys.path
+from bench_env import interleaved_rounds, interleaved_seconds, random_turns  # the script's dir: on sys.path
 from stable_baselines3 import DQN
 from stable_baselines3.common.buffers import DictReplayBuffer
 from stable_baselines3.common.env_util import make_vec_env
@@ -308,14 +310,11 @@ def spread(numerator: list[float], denominator: list[float]) -> str:
 
 def sample_seconds(buffers: dict[str, Any], samples: int = 2000, rounds: int = 5) -> dict[str, float]:
     """Mean wall time of one ``sample(128)`` per replay buffer (s), the buffers taking turns in rounds."""
-    seconds = dict.fromkeys(buffers, 0.0)
-    for _ in range(rounds):
-        for name, buffer in buffers.items():
-            start = time.perf_counter()
-            for _ in range(samples // rounds):
-                buffer.sample(PAPER["batch_size"])
-            seconds[name] += time.perf_counter() - start
-    return {name: s / (samples // rounds * rounds) for name, s in seconds.items()}
+
+    def sampler(buffer: Any) -> Callable[[int], None]:
+        return lambda n: [buffer.sample(PAPER["batch_size"]) for _ in range(n)]
+
+    return interleaved_seconds({name: (sampler(b), samples) for name, b in buffers.items()}, rounds)
 
 
 def main() -> None:
@@ -334,18 +333,13 @@ def main() -> None:
     learners = make_learners(total)
     for learner in learners.values():
         learn(learner, WARMUP)
-    rounds: dict[str, list[float]] = {name: [] for name in learners}  # seconds of each round
+    jobs = {name: (functools.partial(learn, learner), args.steps) for name, learner in learners.items()}
+    rounds = interleaved_rounds(jobs, args.rounds)  # seconds per step of each round
     per_round = max(args.steps // args.rounds, 1)
-    for _ in range(args.rounds):
-        for name, learner in learners.items():
-            start = time.perf_counter()
-            learn(learner, per_round)
-            rounds[name].append(time.perf_counter() - start)
-    seconds = {name: sum(times) for name, times in rounds.items()}
 
     timed = per_round * args.rounds
     print(f"UAVNoma-v0, batch 128, one gradient step per env step, {timed} timed steps per learner")
-    rate = {name: timed / s for name, s in seconds.items()}
+    rate = {name: len(times) / sum(times) for name, times in rounds.items()}
     for name, steps_per_s in rate.items():
         print(f"  {name:30s} {steps_per_s:7.0f} steps/s  ({1e3 / steps_per_s:5.2f} ms/step)")
     minutes = {name: PAPER_TURNS / rate[name] / 60 for name in ("MaskedSharedDQN", "raw torch loop")}

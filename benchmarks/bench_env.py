@@ -70,22 +70,27 @@ def turn_runner(kwargs: dict, wrapped: bool) -> Callable[[int], None]:
     return run
 
 
-def interleaved_seconds(jobs: dict[str, tuple[Callable[[int], None], int]], rounds: int) -> dict[str, float]:
-    """Mean seconds per unit of each job, ``{name: (run, units)}``, timed in rounds (A B C A B C ...).
+def interleaved_rounds(
+    jobs: dict[str, tuple[Callable[[int], None], int]], rounds: int
+) -> dict[str, list[float]]:
+    """Seconds per unit of each job ``{name: (run, units)}`` in each round, in turns (A B C A B C ...).
 
-    Every job does ``units / rounds`` units per round and its time is summed over the rounds, so a change
-    of machine load during the run hits every job alike and the ratios of one run hold.
+    Every job does ``units / rounds`` units per round (at least one), so a change of machine load during
+    the run hits every job alike and the ratios of one run hold.
     """
-    seconds = dict.fromkeys(jobs, 0.0)
-    done = dict.fromkeys(jobs, 0)
+    times: dict[str, list[float]] = {name: [] for name in jobs}
     for _ in range(rounds):
         for name, (run, units) in jobs.items():
             n = max(units // rounds, 1)
             start = time.perf_counter()
             run(n)
-            seconds[name] += time.perf_counter() - start
-            done[name] += n
-    return {name: seconds[name] / done[name] for name in jobs}
+            times[name].append((time.perf_counter() - start) / n)
+    return times
+
+
+def interleaved_seconds(jobs: dict[str, tuple[Callable[[int], None], int]], rounds: int) -> dict[str, float]:
+    """Mean seconds per unit of each job over the rounds of :func:`interleaved_rounds`."""
+    return {name: sum(times) / len(times) for name, times in interleaved_rounds(jobs, rounds).items()}
 
 
 PROFILED_PARTS = {  # UAVNomaEnv method: what it is (MODEL.md §2, the order of a turn)
